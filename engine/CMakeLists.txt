@@ -1,0 +1,13 @@
+# The engine: vision and imaging, with no knowledge of HTTP or SQL.
+# One target per folder; a folder may use only the folders above it in this list.
+function(skinmap_engine_library name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC;PRIVATE" ${ARGN})
+  add_library(${name} STATIC ${ARG_SOURCES})
+  target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR})
+  target_link_libraries(${name} PUBLIC ${ARG_PUBLIC} PRIVATE skinmap_warnings ${ARG_PRIVATE})
+endfunction()
+
+add_subdirectory(core)      # errors, logging, progress/cancel, JSON helpers, files
+add_subdirectory(geometry)  # rigid and similarity transforms, rotations
+add_subdirectory(camera)    # pinhole camera with OpenCV distortion
+add_subdirectory(io)        # session bundles, output files, MetaImage

@@ -1,0 +1,3 @@
+skinmap_engine_library(skinmap_camera
+  SOURCES camera_model.cc
+  PUBLIC skinmap_geometry)

@@ -1,0 +1,3 @@
+skinmap_engine_library(skinmap_geometry
+  SOURCES rigid3.cc rotation.cc sim3.cc
+  PUBLIC skinmap_core Eigen3::Eigen)

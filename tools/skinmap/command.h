@@ -1,0 +1,27 @@
+// What every subcommand shares: output mode and exit codes (shared/spec/cli.md).
+#pragma once
+
+#include <functional>
+#include <memory>
+
+namespace CLI {
+class App;
+}
+
+namespace skinmap::cli {
+
+enum ExitCode : int { kExitOk = 0, kExitFailure = 1, kExitUsage = 2 };
+
+struct GlobalOptions {
+  bool json = false;   // progress and the result as JSON lines on stdout
+  bool quiet = false;  // no progress bar even on a terminal
+};
+
+// A registered subcommand: `run` is called after parsing and returns the exit code.
+using CommandRunner = std::function<int()>;
+
+// Each subcommand's file provides one of these; it adds options to `app` and returns
+// the function to run.
+CommandRunner add_validate_command(CLI::App& app, const GlobalOptions& global);
+
+}  // namespace skinmap::cli
