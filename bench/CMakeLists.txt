@@ -1,0 +1,22 @@
+# Benchmarks: each writes bench/results/<name>.json (figures, machine, git revision)
+# and regenerates bench/results/README.md. They are not tests: run them with
+# bench/run.sh. Every benchmark measures a baseline in the same run, because these
+# machines are shared and noisy.
+add_library(skinmap_bench_harness STATIC harness/bench_report.cc harness/timing.cc)
+target_include_directories(skinmap_bench_harness PUBLIC ${PROJECT_SOURCE_DIR})
+target_compile_definitions(skinmap_bench_harness PRIVATE SKINMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_link_libraries(skinmap_bench_harness PUBLIC skinmap_core PRIVATE skinmap_warnings)
+
+function(skinmap_bench name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE skinmap_bench_harness ${ARG_LIBS} skinmap_warnings)
+endfunction()
+
+skinmap_bench(bench_bundle_read SOURCES bundle_read_bench.cc
+  LIBS skinmap_io LibArchive::LibArchive ${OpenCV_LIBS})
+
+# `bench_all` builds every benchmark (bench/run.sh).
+get_property(skinmap_bench_targets DIRECTORY PROPERTY BUILDSYSTEM_TARGETS)
+list(FILTER skinmap_bench_targets INCLUDE REGEX "^bench_")
+add_custom_target(bench_all DEPENDS ${skinmap_bench_targets})

@@ -5,6 +5,7 @@
 #include <opencv2/core.hpp>
 
 #include "engine/core/error.h"
+#include "engine/io/archive_write.h"
 #include "engine/io/session_bundle.h"
 #include "tests/support/sample_session.h"
 #include "tests/support/temp_dir.h"
@@ -68,6 +69,33 @@ TEST(SessionWriter, RefusesToOverwriteAnExistingSession) {
   testing::TempDir dir;
   testing::write_small_session(dir / "s");
   EXPECT_THROW(SessionWriter(dir / "s", testing::small_session_header()), Error);
+}
+
+}  // namespace
+}  // namespace skinmap
+
+namespace skinmap {
+namespace {
+
+TEST(WriteBundleArchive, EveryFormatRoundTripsThroughValidation) {
+  testing::TempDir dir;
+  testing::write_small_session(dir / "s", 2);
+  for (const char* name : {"s.tar", "s.tar.gz", "s.zip"}) {
+    const auto archive = dir / name;
+    write_bundle_archive(dir / "s", archive, archive_format_for(archive));
+    const BundleCheck check = validate_bundle(archive, {}, Progress::none());
+    EXPECT_TRUE(check.ok()) << name << ":\n" << check.problems.to_text();
+    EXPECT_FALSE(std::filesystem::exists(archive.string() + ".partial"));
+  }
+  EXPECT_THROW(archive_format_for(dir / "s.rar"), Error);
+}
+
+TEST(WriteBundleArchive, RefusesLinks) {
+  testing::TempDir dir;
+  testing::write_small_session(dir / "s", 1);
+  std::filesystem::create_symlink("/etc/passwd", dir / "s/extra");
+  EXPECT_THROW(write_bundle_archive(dir / "s", dir / "s.tar", BundleArchiveFormat::kTar), Error);
+  EXPECT_FALSE(std::filesystem::exists(dir / "s.tar"));
 }
 
 }  // namespace

@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# Command 1 of the README: installs what is missing, builds, and runs the main job on
+# embedded defaults. Until the server exists (issue 8) the main job is the demo
+# session: simulated with the embedded defaults, then checked against the session
+# format. Reconstruction joins it once `skinmap reconstruct` exists (issues 4-5).
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+build=${SKINMAP_BUILD_DIR:-$root/build}
+demo=${SKINMAP_DEMO_DIR:-$root/demo}
+
+bash "$root/deploy/install-deps.sh"
+bash "$root/deploy/build.sh" "$build"
+
+skinmap="$build/tools/skinmap/skinmap"
+rm -rf "$demo/session"
+mkdir -p "$demo"
+"$skinmap" simulate --out "$demo/session" --seed 1 --preview "$demo/preview.png"
+"$skinmap" validate "$demo/session"
+echo "demo session: $demo/session (contact sheet: $demo/preview.png)"
