@@ -86,14 +86,17 @@ TEST_P(ArchiveExtractTest, SymlinkInsideTheBundleBecomesACopy) {
   EXPECT_EQ(testing::read_text_file(out() / "camera/000001.png"), "frame");
 }
 
-TEST_P(ArchiveExtractTest, HardLinkOutsideIsRefused) {
-  if (GetParam() == ArchiveFormat::kZip) GTEST_SKIP() << "zip has no hard links";
+// Hard links and FIFOs exist only in tar.
+class TarExtractTest : public ArchiveExtractTest {};
+// A compression-ratio bomb needs a compressing container.
+class CompressedExtractTest : public ArchiveExtractTest {};
+
+TEST_P(TarExtractTest, HardLinkOutsideIsRefused) {
   const auto s = extract({link(Type::kHardlink, "camera/a.png", "../../etc/passwd")});
   EXPECT_EQ(message_at(s, "archive:camera/a.png"), "refused: hard link to '../../etc/passwd' points outside the bundle");
 }
 
-TEST_P(ArchiveExtractTest, DeviceLikeEntriesAreRefused) {
-  if (GetParam() == ArchiveFormat::kZip) GTEST_SKIP() << "zip cannot hold FIFOs";
+TEST_P(TarExtractTest, DeviceLikeEntriesAreRefused) {
   const auto s = extract({ArchiveEntry{Type::kFifo, "pipe", "", "", 0}});
   EXPECT_EQ(message_at(s, "archive:pipe"), "refused: not a regular file, folder or link (device, FIFO or socket)");
 }
@@ -120,8 +123,7 @@ TEST_P(ArchiveExtractTest, BombIsStoppedWhileInflatingNotAfter) {
   EXPECT_FALSE(fs::exists(out() / "camera.avi")) << "a partial file must not be left behind";
 }
 
-TEST_P(ArchiveExtractTest, CompressionRatioBombIsStopped) {
-  if (GetParam() == ArchiveFormat::kTar) GTEST_SKIP() << "an uncompressed tar has ratio 1";
+TEST_P(CompressedExtractTest, CompressionRatioBombIsStopped) {
   ArchiveEntry bomb = file("x.png");
   bomb.zero_bytes = 256ULL << 20;  // deflates about 1000:1
   const auto s = extract({bomb});
@@ -129,16 +131,21 @@ TEST_P(ArchiveExtractTest, CompressionRatioBombIsStopped) {
   EXPECT_NE(message_at(s, "archive:x.png").find("max_compression_ratio"), std::string::npos);
 }
 
+std::string format_name(const ::testing::TestParamInfo<ArchiveFormat>& param_info) {
+  switch (param_info.param) {
+    case ArchiveFormat::kTar: return "Tar";
+    case ArchiveFormat::kTarGz: return "TarGz";
+    case ArchiveFormat::kZip: return "Zip";
+  }
+  return "Unknown";
+}
+
 INSTANTIATE_TEST_SUITE_P(Formats, ArchiveExtractTest,
-                         ::testing::Values(ArchiveFormat::kTar, ArchiveFormat::kTarGz, ArchiveFormat::kZip),
-                         [](const auto& param_info) {
-                           switch (param_info.param) {
-                             case ArchiveFormat::kTar: return std::string("Tar");
-                             case ArchiveFormat::kTarGz: return std::string("TarGz");
-                             case ArchiveFormat::kZip: return std::string("Zip");
-                           }
-                           return std::string("Unknown");
-                         });
+                         ::testing::Values(ArchiveFormat::kTar, ArchiveFormat::kTarGz, ArchiveFormat::kZip), format_name);
+INSTANTIATE_TEST_SUITE_P(Formats, TarExtractTest, ::testing::Values(ArchiveFormat::kTar, ArchiveFormat::kTarGz),
+                         format_name);
+INSTANTIATE_TEST_SUITE_P(Formats, CompressedExtractTest, ::testing::Values(ArchiveFormat::kTarGz, ArchiveFormat::kZip),
+                         format_name);
 
 TEST(ArchiveExtract, RefusesANonEmptyDestination) {
   testing::TempDir dir;

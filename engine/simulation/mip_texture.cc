@@ -1,0 +1,70 @@
+#include "engine/simulation/mip_texture.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <opencv2/imgproc.hpp>
+
+#include "engine/core/error.h"
+
+namespace skinmap::sim {
+
+MipTexture::MipTexture(cv::Mat base, double u0, double v0, double texel_mm) : u0_(u0), v0_(v0), texel_(texel_mm) {
+  if (base.empty() || base.depth() != CV_16U || (base.channels() != 1 && base.channels() != 3) || !(texel_mm > 0)) {
+    throw Error(ErrorKind::kInvalidArgument, "build a mip-mapped texture", "base",
+                "it must be a non-empty 16-bit 1- or 3-channel image with a positive texel size");
+  }
+  levels_.push_back(base);
+  while (levels_.back().cols >= 4 && levels_.back().rows >= 4 && levels_.size() < 10) {
+    const cv::Mat& prev = levels_.back();
+    // Crop to even sizes so every coarse texel averages exactly 2x2 fine ones.
+    const cv::Mat even = prev(cv::Rect(0, 0, prev.cols & ~1, prev.rows & ~1));
+    cv::Mat next;
+    cv::resize(even, next, cv::Size(even.cols / 2, even.rows / 2), 0, 0, cv::INTER_AREA);
+    levels_.push_back(next);
+  }
+}
+
+std::size_t MipTexture::bytes() const {
+  std::size_t total = 0;
+  for (const cv::Mat& m : levels_) total += m.total() * m.elemSize();
+  return total;
+}
+
+void MipTexture::sample_level(int level, double u, double v, float* out) const {
+  const cv::Mat& m = levels_[static_cast<std::size_t>(level)];
+  const double size = texel_ * static_cast<double>(1 << level);
+  const double fx = std::clamp((u - u0_) / size - 0.5, 0.0, m.cols - 1.0001);
+  const double fy = std::clamp((v - v0_) / size - 0.5, 0.0, m.rows - 1.0001);
+  const int i = static_cast<int>(fx), j = static_cast<int>(fy);
+  const float a = static_cast<float>(fx - i), b = static_cast<float>(fy - j);
+  const int c = m.channels();
+  const auto* r0 = m.ptr<std::uint16_t>(j) + i * c;
+  const auto* r1 = m.ptr<std::uint16_t>(j + 1) + i * c;
+  const float w00 = (1 - a) * (1 - b), w01 = a * (1 - b), w10 = (1 - a) * b, w11 = a * b;
+  constexpr float kScale = 1.0f / 65535.0f;
+  for (int k = 0; k < c; ++k) {
+    out[k] = kScale * (w00 * r0[k] + w01 * r0[c + k] + w10 * r1[k] + w11 * r1[c + k]);
+  }
+}
+
+void MipTexture::sample(double u, double v, double footprint_mm, float* out) const {
+  const double lod = std::log2(std::max(footprint_mm / texel_, 1.0));
+  const int top = level_count() - 1;
+  if (lod >= top) {
+    sample_level(top, u, v, out);
+    return;
+  }
+  const int l0 = static_cast<int>(lod);
+  const float f = static_cast<float>(lod - l0);
+  if (f < 1e-3f) {
+    sample_level(l0, u, v, out);
+    return;
+  }
+  float a[3], b[3];
+  sample_level(l0, u, v, a);
+  sample_level(l0 + 1, u, v, b);
+  for (int k = 0; k < channels(); ++k) out[k] = (1 - f) * a[k] + f * b[k];
+}
+
+}  // namespace skinmap::sim

@@ -1,0 +1,35 @@
+// Skin reflectance in physical skin coordinates: procedural natural skin, an
+// artificial binary pattern (a temporary tattoo), or an image file of known size;
+// the scale marker is printed on top.
+#pragma once
+
+#include <string>
+
+#include "engine/simulation/mip_texture.h"
+#include "engine/simulation/scale_marker.h"
+
+namespace skinmap::sim {
+
+enum class TextureKind { kNatural, kArtificial, kFile };
+
+struct TextureOptions {
+  TextureKind kind = TextureKind::kNatural;
+  std::string file;               // kFile: image mapped to file_width_mm, mirrored to tile
+  double file_width_mm = 40.0;    // physical width of the image file
+  int tone = 2;                   // 1 (light) .. 4 (dark)
+  double hairs_per_cm2 = 0.3;     // 0: hairless
+  double texel_mm = 0.04;         // finer than the camera's ~0.045 mm footprint at 27.5 mm
+  // Returns the first bad field's name, or "" when all are valid.
+  std::string check() const;
+};
+
+struct TextureRegion {
+  double u0 = 0, v0 = 0, u1 = 0, v1 = 0;  // mm
+};
+
+// Deterministic for `seed`. `marker` (may be null) is drawn with exact 4x4-supersampled
+// coverage, so its corners are where ScaleMarker says to a fraction of a texel.
+MipTexture make_skin_texture(const TextureOptions& options, const TextureRegion& region, unsigned seed,
+                             const ScaleMarker* marker);
+
+}  // namespace skinmap::sim
