@@ -4,17 +4,12 @@
 #include <cstdio>
 
 #include "engine/core/error.h"
+#include "engine/core/format.h"
 #include "engine/core/problems.h"
 #include "engine/geometry/rotation.h"
 
 namespace skinmap {
 namespace {
-
-std::string format_number(double value) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.6g", value);
-  return buffer;
-}
 
 constexpr const char* kBuild = "build a camera model";
 constexpr const char* kKEntryNames[9] = {"fx (K[0][0])", "skew (K[0][1])", "cx (K[0][2])",

@@ -1,16 +1,12 @@
 #include "engine/core/json_fields.h"
 
+#include "engine/core/format.h"
+
 #include <cmath>
-#include <sstream>
 
 namespace skinmap {
 namespace {
 
-std::string format_number(double value) {
-  std::ostringstream out;
-  out << value;
-  return out.str();
-}
 
 }  // namespace
 

@@ -4,16 +4,11 @@
 #include <cstdio>
 
 #include "engine/core/error.h"
+#include "engine/core/format.h"
 #include "engine/geometry/rotation.h"
 
 namespace skinmap {
 namespace {
-
-std::string format_number(double value) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.6g", value);
-  return buffer;
-}
 
 constexpr const char* kFromMatrix = "build a rigid transform from a 4x4 matrix";
 
@@ -64,12 +59,16 @@ Eigen::Matrix4d matrix4_from_row_major16(const double* values) {
   return Eigen::Map<const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>>(values);
 }
 
-Rigid3 Rigid3::from_row_major16(const double* values, std::size_t count, double tolerance) {
+Eigen::Matrix4d matrix4_from_row_major16(const double* values, std::size_t count, const std::string& what) {
   if (values == nullptr || count != 16) {
-    throw Error(ErrorKind::kInvalidArgument, kFromMatrix, "row-major numbers",
+    throw Error(ErrorKind::kInvalidArgument, what, "row-major numbers",
                 "expected 16 numbers (a 4x4 matrix, row-major), got " + std::to_string(count));
   }
-  return from_matrix4(matrix4_from_row_major16(values), tolerance);
+  return matrix4_from_row_major16(values);
+}
+
+Rigid3 Rigid3::from_row_major16(const double* values, std::size_t count, double tolerance) {
+  return from_matrix4(matrix4_from_row_major16(values, count, kFromMatrix), tolerance);
 }
 
 Rigid3 Rigid3::from_row_major16(const std::array<double, 16>& values, double tolerance) {

@@ -60,6 +60,9 @@ struct Rigid3 {
 
 // The 4x4 matrix as Eigen lays it out from 16 row-major numbers (no validation).
 Eigen::Matrix4d matrix4_from_row_major16(const double* values);
+// The same, after checking there are exactly 16 numbers; throws Error(kInvalidArgument)
+// naming `what` otherwise.
+Eigen::Matrix4d matrix4_from_row_major16(const double* values, std::size_t count, const std::string& what);
 
 // True when `m` is a rigid transform: finite, last row 0 0 0 1 within `tolerance`,
 // top-left 3x3 a proper rotation (see is_rotation). Otherwise false and, when `why` is

@@ -6,18 +6,9 @@
 #include <Eigen/SVD>
 
 #include "engine/core/error.h"
+#include "engine/core/format.h"
 
 namespace skinmap {
-namespace {
-
-std::string format_number(double value) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.6g", value);
-  return buffer;
-}
-
-}  // namespace
-
 Eigen::Matrix3d hat(const Eigen::Vector3d& w) {
   Eigen::Matrix3d m;
   m << 0.0, -w.z(), w.y(),

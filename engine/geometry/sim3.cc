@@ -7,16 +7,11 @@
 #include <Eigen/SVD>
 
 #include "engine/core/error.h"
+#include "engine/core/format.h"
 #include "engine/geometry/rotation.h"
 
 namespace skinmap {
 namespace {
-
-std::string format_number(double value) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.6g", value);
-  return buffer;
-}
 
 constexpr const char* kFromMatrix = "build a similarity transform from a 4x4 matrix";
 constexpr const char* kAlign = "align point sets (Umeyama)";
@@ -116,11 +111,7 @@ Sim3 Sim3::from_matrix4(const Eigen::Matrix4d& m, double tolerance) {
 }
 
 Sim3 Sim3::from_row_major16(const double* values, std::size_t count, double tolerance) {
-  if (values == nullptr || count != 16) {
-    throw Error(ErrorKind::kInvalidArgument, kFromMatrix, "row-major numbers",
-                "expected 16 numbers (a 4x4 matrix, row-major), got " + std::to_string(count));
-  }
-  return from_matrix4(matrix4_from_row_major16(values), tolerance);
+  return from_matrix4(matrix4_from_row_major16(values, count, kFromMatrix), tolerance);
 }
 
 Sim3 Sim3::from_row_major16(const std::array<double, 16>& values, double tolerance) {
