@@ -4,7 +4,7 @@
 # machines are shared and noisy.
 add_library(skinmap_bench_harness STATIC harness/bench_report.cc harness/timing.cc)
 target_include_directories(skinmap_bench_harness PUBLIC ${PROJECT_SOURCE_DIR})
-target_compile_definitions(skinmap_bench_harness PRIVATE SKINMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_compile_definitions(skinmap_bench_harness PUBLIC SKINMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(skinmap_bench_harness PUBLIC skinmap_core PRIVATE skinmap_warnings)
 
 function(skinmap_bench name)
@@ -15,6 +15,13 @@ endfunction()
 
 skinmap_bench(bench_bundle_read SOURCES bundle_read_bench.cc
   LIBS skinmap_io LibArchive::LibArchive ${OpenCV_LIBS})
+
+skinmap_bench(bench_compound SOURCES compound_bench.cc LIBS skinmap_volume)
+
+skinmap_bench(bench_simulate SOURCES simulate_bench.cc LIBS skinmap_simulation)
+
+skinmap_bench(bench_homography SOURCES homography_bench.cc LIBS skinmap_estimators ${OpenCV_LIBS})
+skinmap_bench(bench_frontend SOURCES frontend_bench.cc LIBS skinmap_planar)
 
 # `bench_all` builds every benchmark (bench/run.sh).
 get_property(skinmap_bench_targets DIRECTORY PROPERTY BUILDSYSTEM_TARGETS)

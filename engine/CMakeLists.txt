@@ -11,3 +11,11 @@ add_subdirectory(core)      # errors, logging, progress/cancel, JSON helpers, fi
 add_subdirectory(geometry)  # rigid and similarity transforms, rotations
 add_subdirectory(camera)    # pinhole camera with OpenCV distortion
 add_subdirectory(io)        # session bundles, output files, MetaImage
+add_subdirectory(estimators)  # RANSAC homography and relative pose, pose from homography
+add_subdirectory(features)  # grey conversion, CLAHE, SIFT, descriptor matching
+add_subdirectory(calibration)  # camera intrinsics from checkerboards
+add_subdirectory(planar)    # planar skin tracking by chained homographies (thesis 2.1)
+add_subdirectory(simulation)  # synthetic scan sessions with ground truth (skinmap simulate)
+add_subdirectory(volume)      # freehand 3D compounding, reslicing, PLUS sequences (no VTK)
+add_subdirectory(surface)     # segmentation, surfaces, volume/area, STL/VTP/VTI (the only VTK user)
+add_subdirectory(pipelines)  # whole reconstructions: session in, spec outputs out

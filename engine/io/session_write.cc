@@ -32,8 +32,9 @@ void check_frame(const cv::Mat& image, int width, int height, bool grey_only, co
 
 void write_png(const fs::path& path, const cv::Mat& image) {
   std::vector<unsigned char> bytes;
-  // Level 3: within a few percent of the best size at a fraction of level 9's time.
-  if (!cv::imencode(".png", image, bytes, {cv::IMWRITE_PNG_COMPRESSION, 3})) {
+  // Level 1: camera frames are noisy and barely compress further at higher levels, while
+  // encoding time grows several-fold (measured on simulated sessions).
+  if (!cv::imencode(".png", image, bytes, {cv::IMWRITE_PNG_COMPRESSION, 1})) {
     throw Error(ErrorKind::kIo, "encode PNG", path.string(), "OpenCV could not encode the image");
   }
   write_file_atomically(path, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));

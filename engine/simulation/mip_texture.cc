@@ -49,14 +49,17 @@ void MipTexture::sample_level(int level, double u, double v, float* out) const {
 }
 
 void MipTexture::sample(double u, double v, double footprint_mm, float* out) const {
-  const double lod = std::log2(std::max(footprint_mm / texel_, 1.0));
+  sample_lod(u, v, static_cast<float>(std::log2(std::max(footprint_mm / texel_, 1.0))), out);
+}
+
+void MipTexture::sample_lod(double u, double v, float lod, float* out) const {
   const int top = level_count() - 1;
-  if (lod >= top) {
+  if (lod >= static_cast<float>(top)) {
     sample_level(top, u, v, out);
     return;
   }
   const int l0 = static_cast<int>(lod);
-  const float f = static_cast<float>(lod - l0);
+  const float f = lod - static_cast<float>(l0);
   if (f < 1e-3f) {
     sample_level(l0, u, v, out);
     return;

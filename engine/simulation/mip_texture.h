@@ -23,6 +23,9 @@ class MipTexture {
   // Trilinear sample at (u, v) with a filter about `footprint_mm` wide; writes
   // channels() values in [0, 1]. Outside the texture the border texels repeat.
   void sample(double u, double v, double footprint_mm, float* out) const;
+  // The same with the level of detail log2(footprint / texel) >= 0 given, for callers
+  // that interpolate it instead of taking a logarithm per sample.
+  void sample_lod(double u, double v, float lod, float* out) const;
 
   int channels() const { return levels_.empty() ? 0 : levels_[0].channels(); }
   double texel_mm() const { return texel_; }

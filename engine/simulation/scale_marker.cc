@@ -29,7 +29,7 @@ std::array<Eigen::Vector2d, 4> ScaleMarker::corners_uv() const { return square({
 std::vector<std::array<Eigen::Vector2d, 4>> ScaleMarker::squares_uv() const {
   std::vector<std::array<Eigen::Vector2d, 4>> out{corners_uv()};
   const double o = satellite_offset_mm;
-  for (const Eigen::Vector2d c : {Eigen::Vector2d(-o, -o), Eigen::Vector2d(o, -o), Eigen::Vector2d(o, o),
+  for (const Eigen::Vector2d& c : {Eigen::Vector2d(-o, -o), Eigen::Vector2d(o, -o), Eigen::Vector2d(o, o),
                                   Eigen::Vector2d(-o, o)}) {
     out.push_back(square(c, satellite_mm, *this));
   }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -18,6 +19,10 @@ constexpr double kPi = 3.14159265358979323846;
 // III, IV-V, VI); the ratios follow measured skin spectra (melanin absorbs blue most).
 const std::array<cv::Vec3f, 4> kToneAlbedo = {cv::Vec3f(0.46f, 0.56f, 0.74f), cv::Vec3f(0.30f, 0.41f, 0.60f),
                                               cv::Vec3f(0.15f, 0.23f, 0.38f), cv::Vec3f(0.055f, 0.085f, 0.15f)};
+// Mean melanin optical density of the tones relative to tone 2, from the blue albedos
+// above against a melanin-free ~0.6: pigment mottling is a fluctuation of that density,
+// so darker skin shows proportionally more of it (its relative contrast grows).
+const std::array<float, 4> kToneMelanin = {0.45f, 1.0f, 1.9f, 3.2f};
 // Relative absorption of a melanin change per channel (B, G, R).
 const cv::Vec3f kMelanin(1.35f, 1.1f, 0.65f);
 const cv::Vec3f kHaemoglobin(0.5f, 1.2f, 0.15f);
@@ -41,41 +46,77 @@ cv::Point to_fixed(double x, double y) {
   return {static_cast<int>(std::lround(x * kShift)), static_cast<int>(std::lround(y * kShift))};
 }
 
-// Dermatoglyphic lines: three families of short, slightly wavy grooves crossing at
-// about 60 degrees, the crosshatch seen on every skin close-up.
+// Skin microrelief: the furrows of the stratum corneum form an irregular polygonal
+// mesh (cells ~0.3-0.6 mm, elongated along the body's tension lines) with a finer
+// secondary mesh inside; under CLAHE it is the dominant texture of real skin
+// close-ups, and its self-similarity is what makes many SIFT matches ambiguous.
+// Drawn as the edges of a jittered-grid Voronoi diagram (Worley's F2 - F1 is small
+// near an edge), stretched along a random tension direction.
 cv::Mat skin_lines(cv::RNG& rng, cv::Size size, double texel_mm) {
-  cv::Mat g(size, CV_8U, cv::Scalar(0));
-  const double w = size.width * texel_mm, h = size.height * texel_mm;
-  const double diag = std::hypot(w, h);
-  const double base_angle = rng.uniform(0.0, kPi);
-  for (int family = 0; family < 3; ++family) {
-    const double angle = base_angle + family * kPi / 3.0 + rng.uniform(-0.15, 0.15);
-    const double spacing = family == 0 ? 0.32 : 0.5;  // one dominant family, as on real skin
-    const Eigen::Vector2d dir(std::cos(angle), std::sin(angle)), perp(-std::sin(angle), std::cos(angle));
-    const Eigen::Vector2d centre(w / 2, h / 2);
-    for (double off = -diag / 2; off < diag / 2; off += spacing * rng.uniform(0.6, 1.4)) {
-      double s = -diag / 2 + rng.uniform(0.0, 2.0);
-      double wobble = 0.0;
-      while (s < diag / 2) {
-        const double len = rng.uniform(0.5, 2.5);
-        wobble = 0.7 * wobble + rng.uniform(-0.1, 0.1);
-        const Eigen::Vector2d a = centre + perp * off + dir * s;
-        const Eigen::Vector2d d = dir * std::cos(wobble) + perp * std::sin(wobble);
-        const Eigen::Vector2d b = a + d * len;
-        s += len + rng.uniform(0.05, 0.5);
-        if (std::max(a.x(), b.x()) < 0 || std::min(a.x(), b.x()) > w || std::max(a.y(), b.y()) < 0 ||
-            std::min(a.y(), b.y()) > h) {
-          continue;
+  cv::Mat g(size, CV_32F, cv::Scalar(0));
+  const double angle = rng.uniform(0.0, kPi);
+  const double ca = std::cos(angle), sa = std::sin(angle);
+  struct Mesh {
+    double cell_mm, stretch, width_mm, depth;
+    unsigned salt;
+  };
+  const Mesh meshes[2] = {{0.45, 1.6, 0.035, 1.0, static_cast<unsigned>(rng.next())},
+                          {0.18, 1.2, 0.02, 0.45, static_cast<unsigned>(rng.next())}};
+  auto site = [](int ia, int ib, unsigned salt, double& ja, double& jb) {
+    std::uint32_t hsh = static_cast<std::uint32_t>(ia) * 0x8DA6B343u ^ static_cast<std::uint32_t>(ib) * 0xD8163841u ^ salt;
+    hsh ^= hsh >> 15;
+    hsh *= 0x2C1B3C6Du;
+    hsh ^= hsh >> 12;
+    hsh *= 0x297A2D39u;
+    hsh ^= hsh >> 15;
+    ja = (hsh & 0xFFFF) / 65536.0;
+    jb = (hsh >> 16) / 65536.0;
+  };
+  cv::parallel_for_(cv::Range(0, size.height), [&](const cv::Range& rows) {
+    for (int y = rows.start; y < rows.end; ++y) {
+      float* out = g.ptr<float>(y);
+      for (int x = 0; x < size.width; ++x) out[x] = 0.0f;
+      for (const Mesh& m : meshes) {
+        // The 3 x 3 sites around the current cell (mm, in the stretched frame), redone
+        // only when a row of texels crosses into the next cell.
+        double sa_mm[9] = {}, sb_mm[9] = {};
+        int cached_a = std::numeric_limits<int>::min(), cached_b = cached_a;
+        const double ua = m.cell_mm * m.stretch, ub = m.cell_mm;
+        for (int x = 0; x < size.width; ++x) {
+          const double px = (x + 0.5) * texel_mm, py = (y + 0.5) * texel_mm;
+          // Rotate into the tension frame; cells are stretched along it.
+          const double a = ca * px + sa * py, b = -sa * px + ca * py;
+          const int ia = static_cast<int>(std::floor(a / ua)), ib = static_cast<int>(std::floor(b / ub));
+          if (ia != cached_a || ib != cached_b) {
+            for (int k = 0; k < 9; ++k) {
+              double ja = 0.0, jb = 0.0;
+              site(ia + k % 3 - 1, ib + k / 3 - 1, m.salt, ja, jb);
+              sa_mm[k] = (ia + k % 3 - 1 + ja) * ua;
+              sb_mm[k] = (ib + k / 3 - 1 + jb) * ub;
+            }
+            cached_a = ia;
+            cached_b = ib;
+          }
+          double f1 = 1e9, f2 = 1e9;
+          for (int k = 0; k < 9; ++k) {
+            const double da = sa_mm[k] - a, db = sb_mm[k] - b;
+            const double d2 = da * da + db * db;
+            if (d2 < f1) {
+              f2 = f1;
+              f1 = d2;
+            } else if (d2 < f2) {
+              f2 = d2;
+            }
+          }
+          // Distance to the bisector between the two nearest sites.
+          const double edge = (f2 - f1) / (2.0 * (std::sqrt(f1) + std::sqrt(f2)));
+          const double t = edge / m.width_mm;
+          if (t < 3.0) out[x] = std::min(1.0f, out[x] + static_cast<float>(m.depth * std::exp(-t * t)));
         }
-        const int strength = static_cast<int>(rng.uniform(90, 255));
-        cv::line(g, to_fixed(a.x() / texel_mm, a.y() / texel_mm), to_fixed(b.x() / texel_mm, b.y() / texel_mm),
-                 cv::Scalar(strength), family == 0 ? 2 : 1, cv::LINE_AA, 4);
       }
     }
-  }
-  cv::Mat f;
-  g.convertTo(f, CV_32F, 1.0 / 255.0);
-  return f;
+  });
+  return g;
 }
 
 // Pores and follicle openings: small dark dots, denser along the lines' crossings in
@@ -127,8 +168,9 @@ void natural(cv::RNG& rng, const TextureOptions& o, cv::Mat& albedo) {
   const double t = o.texel_mm;
   // Melanin mottling at three scales and blood (erythema) patches: low contrast, as
   // the thesis finds skin before contrast enhancement.
-  cv::Mat melanin = 0.10f * octave(rng, size, t, 6.0) + 0.06f * octave(rng, size, t, 1.6) +
-                    0.04f * octave(rng, size, t, 0.45);
+  const float density = kToneMelanin[static_cast<std::size_t>(o.tone - 1)];
+  cv::Mat melanin = density * (0.10f * octave(rng, size, t, 6.0) + 0.06f * octave(rng, size, t, 1.6) +
+                               0.04f * octave(rng, size, t, 0.45));
   cv::Mat blood = 0.06f * octave(rng, size, t, 3.0);
   // Freckles and small naevi: sparse brown spots.
   {
@@ -140,7 +182,7 @@ void natural(cv::RNG& rng, const TextureOptions& o, cv::Mat& albedo) {
                  static_cast<int>(r * 16), cv::Scalar(rng.uniform(60, 200)), cv::FILLED, cv::LINE_AA, 4);
     }
     cv::Mat f;
-    spots.convertTo(f, CV_32F, 0.25 / 255.0);
+    spots.convertTo(f, CV_32F, 0.25 * density / 255.0);
     cv::GaussianBlur(f, f, cv::Size(0, 0), 0.12 / t);
     melanin += f;
   }
@@ -159,7 +201,7 @@ void natural(cv::RNG& rng, const TextureOptions& o, cv::Mat& albedo) {
       auto* out = albedo.ptr<cv::Vec3f>(y);
       for (int x = 0; x < size.width; ++x) {
         // Grooves and pores hold shadow and gel: they darken all channels alike.
-        const float shade = (1.0f - 0.13f * l[x]) * (1.0f - 0.35f * p[x]);
+        const float shade = (1.0f - 0.3f * l[x]) * (1.0f - 0.35f * p[x]);
         cv::Vec3f a;
         for (int c = 0; c < 3; ++c) a[c] = base[c] * std::exp(-m[x] * kMelanin[c] - b[x] * kHaemoglobin[c]) * shade;
         if (hh != nullptr) a = a * (1.0f - hh[x]) + hair_albedo * hh[x];

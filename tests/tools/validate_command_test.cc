@@ -2,6 +2,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include "engine/io/metaimage.h"
+#include "engine/io/poses_file.h"
+#include "engine/io/report_file.h"
 #include "tests/support/archive_builder.h"
 #include "tests/support/sample_session.h"
 #include "tests/support/shared_data.h"

@@ -23,5 +23,10 @@ using CommandRunner = std::function<int()>;
 // Each subcommand's file provides one of these; it adds options to `app` and returns
 // the function to run.
 CommandRunner add_validate_command(CLI::App& app, const GlobalOptions& global);
+CommandRunner add_simulate_command(CLI::App& app, const GlobalOptions& global);
+CommandRunner add_calibrate_command(CLI::App& app, const GlobalOptions& global);
+CommandRunner add_reconstruct_command(CLI::App& app, const GlobalOptions& global);
+CommandRunner add_features_command(CLI::App& app, const GlobalOptions& global);
+CommandRunner add_compound_command(CLI::App& app, const GlobalOptions& global);
 
 }  // namespace skinmap::cli

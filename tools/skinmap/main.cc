@@ -30,6 +30,11 @@ int main(int argc, char** argv) {
 
   std::map<std::string, CommandRunner> runners;
   runners["validate"] = add_validate_command(app, global);
+  runners["simulate"] = add_simulate_command(app, global);
+  runners["calibrate"] = add_calibrate_command(app, global);
+  runners["reconstruct"] = add_reconstruct_command(app, global);
+  runners["features"] = add_features_command(app, global);
+  runners["compound"] = add_compound_command(app, global);
 
   try {
     app.parse(argc, argv);

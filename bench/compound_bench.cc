@@ -1,0 +1,231 @@
+// Freehand compounding speed on real frames: PLUS's SpinePhantomFreehand (820x616,
+// full frame, no clip) replicated to 399 frames with small pose offsets, at 0.5 mm and
+// 0.2 mm, nearest-neighbour and linear splatting with mean compounding, on 1 and 2
+// threads, against a straightforward single-threaded splatter measured in the same run
+// (a 4x4 transform per pixel, floor/round, bounds checks, float sums). Also STICK hole
+// filling at 0.2 mm (IGSIO took 2.6-3.2 s on 2 threads on this machine kind) and the
+// peak memory.
+//
+// Frames are decoded once up front: this measures compounding, not zlib.
+//
+// Usage: bench_compound [--runs R] [--replicas N] [--plus DIR] [--results DIR]
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "bench/harness/bench_report.h"
+#include "bench/harness/timing.h"
+#include "engine/volume/compounder.h"
+#include "engine/volume/hole_filling.h"
+#include "engine/volume/output_extent.h"
+#include "engine/volume/plus_config.h"
+#include "engine/volume/plus_sequence.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace skinmap;
+
+struct Frames {
+  int width = 0, height = 0;
+  std::vector<std::vector<std::uint8_t>> pixels;  // the sequence's own frames
+  std::vector<Eigen::Matrix4d> poses;             // reference_from_pixel, replicated
+  std::vector<int> source;                        // pixels index of each pose
+  double input_pixels() const { return double(poses.size()) * width * height; }
+};
+
+// Replica r of the sweep is shifted by a fraction of a millimetre and turned by a
+// fraction of a degree, like a second pass of a steady hand: the volume grows a little
+// and voxels see many frames, as in a real dense sweep.
+Frames load(const fs::path& plus, int replicas) {
+  const PlusReconstructionConfig config =
+      read_plus_config(plus / "configs/PlusDeviceSet_VolumeReconstructionOnly_SpinePhantom_NN_MEAN.xml");
+  PlusSequence seq(plus / "sequences/SpinePhantomFreehand.igs.mha");
+  Frames f;
+  f.width = seq.width();
+  f.height = seq.height();
+  const auto base = seq.image_to_reference(config.image_to_probe);
+  std::vector<std::uint8_t> px;
+  while (seq.read_next(px)) f.pixels.push_back(px);
+  for (int r = 0; r < replicas; ++r) {
+    Eigen::Affine3d offset = Eigen::Affine3d::Identity();
+    offset.translate(Eigen::Vector3d(0.15 * std::sin(1.3 * r), 0.12 * std::cos(0.7 * r), 0.05 * r));
+    offset.rotate(Eigen::AngleAxisd(0.004 * std::sin(2.1 * r), Eigen::Vector3d(0.3, 0.2, 1.0).normalized()));
+    for (std::size_t i = 0; i < base.size(); ++i) {
+      if (!base[i]) continue;
+      f.poses.push_back(offset.matrix() * *base[i]);
+      f.source.push_back(static_cast<int>(i));
+    }
+  }
+  return f;
+}
+
+VolumeGrid grid_for(const Frames& f, double spacing) {
+  return output_extent_from_frames(f.poses, f.width, f.height, ClipRectangle{}, spacing);
+}
+
+// The baseline: what one writes first. Same pixel rules as the Compounder (nearest
+// voxel by rounding; linear spreads over the 8 neighbours and drops pixels whose cell
+// leaves the grid), so the two produce the same volume.
+void baseline(const Frames& f, const VolumeGrid& g, bool linear, std::vector<float>& sum, std::vector<float>& wt) {
+  sum.assign(static_cast<std::size_t>(g.voxel_count()), 0.0f);
+  wt.assign(sum.size(), 0.0f);
+  const Eigen::Matrix4d vw = g.voxel_from_world();
+  for (std::size_t n = 0; n < f.poses.size(); ++n) {
+    const Eigen::Matrix4d m = vw * f.poses[n];
+    const std::uint8_t* px = f.pixels[static_cast<std::size_t>(f.source[n])].data();
+    for (int y = 0; y < f.height; ++y)
+      for (int x = 0; x < f.width; ++x) {
+        const Eigen::Vector4d p = m * Eigen::Vector4d(x, y, 0.0, 1.0);
+        const float value = px[static_cast<std::size_t>(y) * f.width + x];
+        if (!linear) {
+          const int i = static_cast<int>(std::floor(p.x() + 0.5));
+          const int j = static_cast<int>(std::floor(p.y() + 0.5));
+          const int k = static_cast<int>(std::floor(p.z() + 0.5));
+          if (i < 0 || j < 0 || k < 0 || i >= g.dims[0] || j >= g.dims[1] || k >= g.dims[2]) continue;
+          const auto v = static_cast<std::size_t>(g.index(i, j, k));
+          sum[v] += value;
+          wt[v] += 1.0f;
+          continue;
+        }
+        const int i0 = static_cast<int>(std::floor(p.x()));
+        const int j0 = static_cast<int>(std::floor(p.y()));
+        const int k0 = static_cast<int>(std::floor(p.z()));
+        if (i0 < 0 || j0 < 0 || k0 < 0 || i0 + 1 >= g.dims[0] || j0 + 1 >= g.dims[1] || k0 + 1 >= g.dims[2]) continue;
+        const double fx = p.x() - i0, fy = p.y() - j0, fz = p.z() - k0;
+        for (int c = 0; c < 8; ++c) {
+          const int a = c >> 2, b = (c >> 1) & 1, d = c & 1;
+          const double w = (a ? fx : 1 - fx) * (b ? fy : 1 - fy) * (d ? fz : 1 - fz);
+          const auto v = static_cast<std::size_t>(g.index(i0 + a, j0 + b, k0 + d));
+          sum[v] += static_cast<float>(w * value);
+          wt[v] += static_cast<float>(w);
+        }
+      }
+  }
+}
+
+CompoundedVolume compound(const Frames& f, const VolumeGrid& g, Interpolation interp, int threads) {
+  ReconstructionOptions o;
+  o.interpolation = interp;
+  o.compounding = Compounding::kMean;
+  o.threads = threads;
+  Compounder c(g, o, f.width, f.height);
+  for (std::size_t n = 0; n < f.poses.size(); ++n)
+    c.add_frame(f.pixels[static_cast<std::size_t>(f.source[n])].data(), f.poses[n]);
+  return c.finish();
+}
+
+// Fraction of voxels whose grey value (mean, rounded) differs from the baseline's.
+double disagreement(const CompoundedVolume& ours, const std::vector<float>& sum, const std::vector<float>& wt) {
+  std::int64_t differ = 0;
+  for (std::size_t v = 0; v < sum.size(); ++v) {
+    const int b = wt[v] > 0 ? static_cast<int>(std::min(255.0f, sum[v] / wt[v]) + 0.5f) : 0;
+    differ += std::abs(b - int(ours.voxels[v])) > 1 || ((wt[v] > 0) != (ours.weight[v] > 0));
+  }
+  return double(differ) / double(sum.size());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int runs = 3;
+  int replicas = 19;  // 19 x 21 = 399 frames
+  fs::path results = bench::default_results_dir();
+  fs::path plus;
+  if (const char* shared = std::getenv("SKINMAP_SHARED_DIR")) plus = fs::path(shared) / "data/plus";
+  else plus = results.parent_path().parent_path().parent_path() / "shared/data/plus";
+  for (int i = 1; i + 1 < argc; i += 2) {
+    if (std::strcmp(argv[i], "--runs") == 0) runs = std::atoi(argv[i + 1]);
+    else if (std::strcmp(argv[i], "--replicas") == 0) replicas = std::atoi(argv[i + 1]);
+    else if (std::strcmp(argv[i], "--plus") == 0) plus = argv[i + 1];
+    else if (std::strcmp(argv[i], "--results") == 0) results = argv[i + 1];
+  }
+  if (runs < 1 || replicas < 1 || !fs::exists(plus / "sequences/SpinePhantomFreehand.igs.mha")) {
+    std::fprintf(stderr,
+                 "usage: bench_compound [--runs R>=1] [--replicas N>=1] [--plus DIR with sequences/ and configs/] "
+                 "[--results DIR]\n");
+    return 2;
+  }
+  const Frames frames = load(plus, replicas);
+  const double mpx = frames.input_pixels() / 1e6;
+
+  bench::BenchReport report("compound",
+                            "Freehand compounding (mean) of PLUS SpinePhantomFreehand, 820x616 full frame, replicated "
+                            "with small pose offsets; input pixels per second against a straightforward "
+                            "single-threaded splatter, and STICK hole filling.");
+  report.set_parameter("frames", static_cast<int>(frames.poses.size()));
+  report.set_parameter("frame", std::to_string(frames.width) + "x" + std::to_string(frames.height) + " u8");
+  report.set_parameter("runs", runs);
+  report.set_parameter("arithmetic", "exact (float sums)");
+
+  for (double spacing : {0.5, 0.2}) {
+    const VolumeGrid g = grid_for(frames, spacing);
+    char at[32];
+    std::snprintf(at, sizeof at, "%.1f mm", spacing);
+    std::printf("%s grid %dx%dx%d, %.0f MiB accumulators\n", at, g.dims[0], g.dims[1], g.dims[2],
+                double(Compounder::memory_bytes(g)) / (1 << 20));
+    report.add({std::string("accumulators at ") + at, double(Compounder::memory_bytes(g)) / (1 << 20), "MiB", "",
+                std::to_string(g.dims[0]) + "x" + std::to_string(g.dims[1]) + "x" + std::to_string(g.dims[2]) +
+                    " voxels, 9 bytes each"});
+    for (Interpolation interp : {Interpolation::kNearestNeighbor, Interpolation::kLinear}) {
+      const std::string mode = interp == Interpolation::kLinear ? "linear" : "NN";
+      const std::string base_name = mode + " " + at + ", baseline 1 thread";
+      std::vector<float> sum, wt;
+      // The baseline is slow in linear mode; one run is enough to be far from noise.
+      const auto b = bench::time_runs(interp == Interpolation::kLinear ? 1 : runs,
+                                      [&] { baseline(frames, g, interp == Interpolation::kLinear, sum, wt); });
+      report.add({base_name, mpx / b.median_s, "M px/s", "", "input pixels per second"});
+      for (int threads : {1, 2}) {
+        CompoundedVolume v;
+        const auto t = bench::time_runs(runs, [&] { v = compound(frames, g, interp, threads); });
+        const double off = disagreement(v, sum, wt);
+        char note[96];
+        std::snprintf(note, sizeof note, "input pixels per second; %.4f%% of voxels differ from the baseline by >1",
+                      100.0 * off);
+        report.add_with_ratio({mode + " " + at + ", " + std::to_string(threads) + " thread" + (threads > 1 ? "s" : ""),
+                               mpx / t.median_s, "M px/s", base_name, note});
+      }
+    }
+  }
+
+  // Hole filling at 0.2 mm on the sequence's own 21 frames, as IGSIO was timed (PLUS's
+  // NN_MEAN config fills with STICK, length 9, 1 stick), and on the dense replicated sweep.
+  for (int dense = 0; dense < 2; ++dense) {
+    Frames f = frames;
+    if (!dense) {
+      f.poses.resize(frames.pixels.size());
+      f.source.resize(frames.pixels.size());
+    }
+    const VolumeGrid g = grid_for(f, 0.2);
+    const CompoundedVolume v = compound(f, g, Interpolation::kNearestNeighbor, 2);
+    const std::vector<std::uint8_t> hit = hit_mask(v.weight);
+    HoleFillOptions o;
+    o.method = HoleFillMethod::kStick;
+    o.stick_length = 9;
+    o.sticks_to_use = 1;
+    const std::string what = dense ? "399 frames" : "21 frames";
+    for (int threads : {1, 2}) {
+      HoleFillResult r;
+      const auto t = bench::time_runs(runs, [&] {
+        std::vector<std::uint8_t> voxels = v.voxels;
+        r = fill_holes(g, voxels, hit, o, threads, Progress::none());
+      });
+      char note[128];
+      std::snprintf(note, sizeof note, "%lld holes, %lld filled; IGSIO: 2.6-3.2 s on 2 threads",
+                    static_cast<long long>(r.holes), static_cast<long long>(r.filled));
+      report.add({"STICK hole filling 0.2 mm, " + what + ", " + std::to_string(threads) + " thread" +
+                      (threads > 1 ? "s" : ""),
+                  t.median_s, "s", "", note});
+    }
+  }
+  report.add({"peak resident memory", bench::peak_rss_mib(), "MiB", "",
+              "whole benchmark process (decoded frames, the baseline's and the compounder's buffers at 0.2 mm)"});
+  report.write(results);
+  std::printf("%s\n", report.to_json()["figures"].dump(1).c_str());
+  return 0;
+}

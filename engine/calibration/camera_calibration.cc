@@ -1,0 +1,206 @@
+#include "engine/calibration/camera_calibration.h"
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "engine/core/error.h"
+#include "engine/core/format.h"
+#include "engine/geometry/rotation.h"
+
+namespace skinmap {
+namespace {
+
+constexpr int kCoverageCols = 8;
+constexpr int kCoverageRows = 6;
+
+std::vector<cv::Point3f> board_points(const CheckerboardSpec& board) {
+  std::vector<cv::Point3f> points;
+  for (int j = 0; j < board.inner_rows; ++j)
+    for (int i = 0; i < board.inner_cols; ++i)
+      points.emplace_back(static_cast<float>(i * board.square_mm), static_cast<float>(j * board.square_mm), 0.0f);
+  return points;
+}
+
+// Half-size of the corner refinement window: most of a square, never across two.
+int refinement_half_window(const std::vector<cv::Point2f>& corners, int cols) {
+  double spacing = 1e9;
+  for (std::size_t k = 0; k + 1 < corners.size(); ++k) {
+    if (static_cast<int>((k + 1) % static_cast<std::size_t>(cols)) == 0) continue;  // row end
+    spacing = std::min(spacing, static_cast<double>(cv::norm(corners[k + 1] - corners[k])));
+  }
+  return std::clamp(static_cast<int>(0.4 * spacing), 2, 11);
+}
+
+std::vector<double> per_view_rms(const std::vector<std::vector<cv::Point3f>>& object_points,
+                                 const std::vector<std::vector<cv::Point2f>>& image_points,
+                                 const std::vector<cv::Mat>& rvecs, const std::vector<cv::Mat>& tvecs, const cv::Mat& K,
+                                 const cv::Mat& distortion) {
+  std::vector<double> rms;
+  for (std::size_t k = 0; k < image_points.size(); ++k) {
+    std::vector<cv::Point2f> projected;
+    cv::projectPoints(object_points[k], rvecs[k], tvecs[k], K, distortion, projected);
+    double sum = 0.0;
+    for (std::size_t p = 0; p < projected.size(); ++p) {
+      const cv::Point2f d = projected[p] - image_points[k][p];
+      sum += d.dot(d);
+    }
+    rms.push_back(std::sqrt(sum / static_cast<double>(projected.size())));
+  }
+  return rms;
+}
+
+}  // namespace
+
+std::string CheckerboardSpec::check() const {
+  if (inner_cols < 2 || inner_rows < 2) return "the board needs at least 2x2 inner corners";
+  if (inner_cols == inner_rows) return "a square board (equal inner corner counts) is ambiguous in orientation";
+  if (!(square_mm > 0.0)) return "square_mm must be positive";
+  return {};
+}
+
+std::string CameraCalibrationOptions::check() const {
+  if (min_views < 3) return "min_views must be at least 3";
+  if (!(min_coverage >= 0.0 && min_coverage <= 1.0)) return "min_coverage must be in [0, 1]";
+  return {};
+}
+
+CameraCalibration calibrate_camera(const std::vector<cv::Mat>& images, const std::vector<std::string>& names,
+                                   const CheckerboardSpec& board, const CameraCalibrationOptions& options,
+                                   Progress& progress) {
+  for (const std::string& bad : {board.check(), options.check()}) {
+    if (!bad.empty()) throw Error(ErrorKind::kInvalidArgument, "calibrate camera", "options", bad);
+  }
+  if (images.size() != names.size() || images.empty()) {
+    throw Error(ErrorKind::kInvalidArgument, "calibrate camera", "views", "need one name per image and at least one image");
+  }
+  CameraCalibration result;
+  result.width = images.front().cols;
+  result.height = images.front().rows;
+  const cv::Size pattern(board.inner_cols, board.inner_rows);
+  std::vector<std::vector<cv::Point2f>> image_points;
+  std::vector<std::size_t> used;
+  cv::Mat covered(kCoverageRows, kCoverageCols, CV_8U, cv::Scalar(0));
+  progress.begin("find corners", static_cast<std::int64_t>(images.size()));
+  for (std::size_t v = 0; v < images.size(); ++v) {
+    progress.check_cancelled();
+    CalibrationView view;
+    view.name = names[v];
+    cv::Mat grey = images[v];
+    if (grey.channels() == 3) cv::cvtColor(images[v], grey, cv::COLOR_BGR2GRAY);
+    if (grey.cols != result.width || grey.rows != result.height || grey.depth() != CV_8U) {
+      throw Error(ErrorKind::kInvalidData, "calibrate camera", names[v],
+                  "every view must be an 8-bit image of the first view's size " + std::to_string(result.width) + "x" +
+                      std::to_string(result.height));
+    }
+    std::vector<cv::Point2f> corners;
+    view.found = cv::findChessboardCorners(grey, pattern, corners,
+                                           cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE);
+    if (view.found) {
+      const int half = refinement_half_window(corners, board.inner_cols);
+      cv::cornerSubPix(grey, corners, cv::Size(half, half), cv::Size(-1, -1),
+                       cv::TermCriteria(cv::TermCriteria::EPS | cv::TermCriteria::COUNT, 50, 1e-3));
+      for (const cv::Point2f& c : corners) {
+        covered.at<unsigned char>(std::clamp(static_cast<int>(c.y * kCoverageRows / result.height), 0, kCoverageRows - 1),
+                                  std::clamp(static_cast<int>(c.x * kCoverageCols / result.width), 0, kCoverageCols - 1)) = 1;
+      }
+      image_points.push_back(std::move(corners));
+      used.push_back(v);
+    } else {
+      result.warnings.push_back(names[v] + ": the whole board was not found; view skipped");
+    }
+    result.views.push_back(std::move(view));
+    progress.advance();
+  }
+  progress.end();
+  if (static_cast<int>(image_points.size()) < options.min_views) {
+    throw Error(ErrorKind::kInvalidData, "calibrate camera", "checkerboard views",
+                "the board was found in " + std::to_string(image_points.size()) + " of " +
+                    std::to_string(images.size()) + " views; at least " + std::to_string(options.min_views) +
+                    " are needed");
+  }
+  result.coverage = cv::countNonZero(covered) / static_cast<double>(kCoverageCols * kCoverageRows);
+  if (result.coverage < options.min_coverage) {
+    result.warnings.push_back("the views cover " + format_number(100.0 * result.coverage) +
+                              "% of the image; distortion is extrapolated where no corner was seen (move the board "
+                              "towards the image corners)");
+  }
+
+  int flags = 0;
+  if (options.fix_aspect_ratio) flags |= cv::CALIB_FIX_ASPECT_RATIO;
+  if (options.zero_tangential) flags |= cv::CALIB_ZERO_TANGENT_DIST;
+  if (options.fix_k3) flags |= cv::CALIB_FIX_K3;
+  std::vector<std::vector<cv::Point3f>> object_points(image_points.size(), board_points(board));
+  cv::Mat K = cv::Mat::eye(3, 3, CV_64F), distortion = cv::Mat::zeros(5, 1, CV_64F);
+  std::vector<cv::Mat> rvecs, tvecs;
+  progress.begin("calibrate", 0);
+  const cv::Size size(result.width, result.height);
+  // Two stages: small boards (a probe camera sees millimetre squares) leave OpenCV's
+  // closed-form start far off, and the full model then settles in a wrong minimum
+  // (fx 50% off on simulated recordings). A pinhole with a centred principal point and
+  // no distortion is well conditioned; its focal length seeds the full fit.
+  cv::calibrateCamera(object_points, image_points, size, K, distortion, rvecs, tvecs,
+                      cv::CALIB_FIX_PRINCIPAL_POINT | cv::CALIB_FIX_ASPECT_RATIO | cv::CALIB_ZERO_TANGENT_DIST |
+                          cv::CALIB_FIX_K1 | cv::CALIB_FIX_K2 | cv::CALIB_FIX_K3);
+  result.rms_px = cv::calibrateCamera(object_points, image_points, size, K, distortion, rvecs, tvecs,
+                                      flags | cv::CALIB_USE_INTRINSIC_GUESS);
+  // A view whose corners were mis-detected (a blurred corner snapping to its neighbour)
+  // drags the whole fit; drop views far worse than the rest, once, and refit.
+  std::vector<double> view_rms = per_view_rms(object_points, image_points, rvecs, tvecs, K, distortion);
+  std::vector<double> sorted = view_rms;
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
+  const double limit = std::max(0.5, 4.0 * sorted[sorted.size() / 2]);
+  std::vector<std::size_t> kept;
+  for (std::size_t k = 0; k < used.size(); ++k) {
+    if (view_rms[k] <= limit) {
+      kept.push_back(k);
+    } else {
+      result.warnings.push_back(result.views[used[k]].name + ": reprojection RMS " + format_number(view_rms[k]) +
+                                " px, over " + format_number(limit) + " px (4x the median); view left out");
+      result.views[used[k]].found = false;
+    }
+  }
+  if (kept.size() != used.size() && static_cast<int>(kept.size()) >= options.min_views) {
+    std::vector<std::vector<cv::Point2f>> kept_points;
+    std::vector<std::size_t> kept_used;
+    for (std::size_t k : kept) {
+      kept_points.push_back(image_points[k]);
+      kept_used.push_back(used[k]);
+    }
+    image_points = std::move(kept_points);
+    used = std::move(kept_used);
+    object_points.resize(image_points.size());
+    result.rms_px = cv::calibrateCamera(object_points, image_points, size, K, distortion, rvecs, tvecs,
+                                        flags | cv::CALIB_USE_INTRINSIC_GUESS);
+    view_rms = per_view_rms(object_points, image_points, rvecs, tvecs, K, distortion);
+  }
+  progress.end();
+  for (int i = 0; i < 9; ++i) result.K[static_cast<std::size_t>(i)] = K.at<double>(i / 3, i % 3);
+  for (int i = 0; i < 5; ++i) result.distortion[static_cast<std::size_t>(i)] = distortion.at<double>(i);
+  for (std::size_t k = 0; k < used.size(); ++k) {
+    CalibrationView& view = result.views[used[k]];
+    view.rms_px = view_rms[k];
+    Eigen::Vector3d rvec, tvec;
+    cv::cv2eigen(rvecs[k], rvec);
+    cv::cv2eigen(tvecs[k], tvec);
+    view.camera_from_board = Rigid3::from_rotation_matrix(rotation_from_angle_axis(rvec), tvec);
+  }
+  return result;
+}
+
+nlohmann::json calibration_to_json(const CameraCalibration& c) {
+  nlohmann::json views = nlohmann::json::array();
+  for (const CalibrationView& v : c.views) {
+    nlohmann::json view = {{"name", v.name}, {"found", v.found}};
+    if (v.found) {
+      view["rms_px"] = v.rms_px;
+      const auto m = v.camera_from_board.to_row_major16();
+      view["T_camera_board"] = std::vector<double>(m.begin(), m.end());
+    }
+    views.push_back(std::move(view));
+  }
+  return {{"width", c.width}, {"height", c.height}, {"K", c.K}, {"distortion", c.distortion},
+          {"rms_px", c.rms_px}, {"coverage", c.coverage}, {"views", views}, {"warnings", c.warnings}};
+}
+
+}  // namespace skinmap

@@ -1,0 +1,3 @@
+skinmap_engine_library(skinmap_planar
+  SOURCES planar_tracker.cc
+  PUBLIC skinmap_features skinmap_estimators skinmap_io)

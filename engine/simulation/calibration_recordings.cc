@@ -1,0 +1,221 @@
+#include "engine/simulation/calibration_recordings.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include <opencv2/core.hpp>
+
+#include "engine/core/error.h"
+#include "engine/io/session_write.h"
+#include "engine/simulation/mip_texture.h"
+
+namespace skinmap::sim {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+std::string name6(int i) {
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "%06d.png", i);
+  return buf;
+}
+
+nlohmann::json row16(const Rigid3& r) {
+  const auto a = r.to_row_major16();
+  return nlohmann::json(std::vector<double>(a.begin(), a.end()));
+}
+
+// The printed pattern with a white margin, as a texture in pattern coordinates, so the
+// renderer filters it like the skin (no jagged edges that would bias corner detection).
+MipTexture board_texture(const CalibrationOptions& o) {
+  const double texel = 0.01, margin = o.square_mm * 2;
+  const double u0 = -o.square_mm - margin, v0 = -o.square_mm - margin;
+  const double w = (o.inner_corners_x + 1) * o.square_mm + 2 * margin;
+  const double h = (o.inner_corners_y + 1) * o.square_mm + 2 * margin;
+  cv::Mat img(static_cast<int>(h / texel), static_cast<int>(w / texel), CV_16U);
+  for (int y = 0; y < img.rows; ++y) {
+    for (int x = 0; x < img.cols; ++x) {
+      const double u = u0 + (x + 0.5) * texel, v = v0 + (y + 0.5) * texel;
+      const int a = static_cast<int>(std::floor(u / o.square_mm)), b = static_cast<int>(std::floor(v / o.square_mm));
+      const bool on_board = a >= -1 && a <= o.inner_corners_x - 1 && b >= -1 && b <= o.inner_corners_y - 1;
+      const bool black = on_board && ((a + b) % 2 + 2) % 2 == 0;
+      img.at<std::uint16_t>(y, x) = black ? 2500 : 52000;
+    }
+  }
+  return MipTexture(img, u0, v0, texel);
+}
+
+inline float hash_noise(std::uint64_t x) {
+  x ^= x >> 33;
+  x *= 0xff51afd7ed558ccdull;
+  x ^= x >> 33;
+  x *= 0xc4ceb9fe1a85ec53ull;
+  x ^= x >> 33;
+  return static_cast<float>(x & 0xFFFFFF) / 16777216.0f - 0.5f;
+}
+
+// Grey camera view of the pattern (pattern z = 0, +z away from the camera) seen from
+// `pattern_from_camera`; beyond the pattern lies a darker stand or tank floor.
+cv::Mat render_pattern(const CameraModel& camera, const cv::Mat& rays, const MipTexture& tex,
+                       const Rigid3& pattern_from_camera, std::uint64_t seed) {
+  cv::Mat out(camera.height(), camera.width(), CV_8UC3);
+  const Eigen::Matrix3d R = pattern_from_camera.rotation_matrix();
+  const Eigen::Vector3d c = pattern_from_camera.translation;
+  const double f = camera.fx();
+  cv::parallel_for_(cv::Range(0, out.rows), [&](const cv::Range& rows) {
+    for (int y = rows.start; y < rows.end; ++y) {
+      const auto* ray = rays.ptr<cv::Vec3f>(y);
+      auto* o = out.ptr<cv::Vec3b>(y);
+      for (int x = 0; x < out.cols; ++x) {
+        const Eigen::Vector3d d = R * Eigen::Vector3d(ray[x][0], ray[x][1], ray[x][2]);
+        float value = 0.1f;
+        if (d.z() > 1e-6) {
+          const double t = -c.z() / d.z();
+          const Eigen::Vector3d p = c + t * d;
+          const double fp = std::hypot(t / f, 0.7 * t / f) / std::max(0.2, d.z());
+          float s = 0.0f;
+          tex.sample(p.x(), p.y(), fp, &s);
+          const bool on = p.x() >= tex.u0() && p.y() >= tex.v0() && p.x() <= tex.u0() + tex.width_mm() &&
+                          p.y() <= tex.v0() + tex.height_mm();
+          value = on ? s : 0.1f;
+        }
+        const double rr = std::hypot(x - camera.cx(), y - camera.cy()) / camera.fx();
+        value *= static_cast<float>(0.9 - 0.3 * rr * rr);
+        const std::uint64_t key = seed * 0x9E3779B97F4A7C15ull + static_cast<std::uint64_t>(y * out.cols + x);
+        const float v = std::clamp(std::pow(std::max(0.0f, value), 1.0f / 2.2f) * 255.0f + 6.0f * hash_noise(key), 0.0f, 255.0f);
+        const auto b = static_cast<std::uint8_t>(v);
+        o[x] = cv::Vec3b(b, b, b);
+      }
+    }
+  });
+  return out;
+}
+
+bool all_corners_visible(const CameraModel& camera, const Rigid3& camera_from_pattern, const CalibrationOptions& o) {
+  for (int j = -1; j <= o.inner_corners_y; ++j) {
+    for (int i = -1; i <= o.inner_corners_x; ++i) {
+      const auto px = camera.project(camera_from_pattern * Eigen::Vector3d(i * o.square_mm, j * o.square_mm, 0));
+      if (!px || !camera.in_image(*px, 25.0)) return false;
+    }
+  }
+  return true;
+}
+
+Rigid3 random_view(std::mt19937& rng, double distance_lo, double distance_hi, double max_tilt_deg,
+                   double max_yaw_deg, const CalibrationOptions& o) {
+  std::uniform_real_distribution<double> uni(0.0, 1.0);
+  const double yaw = (2 * uni(rng) - 1) * max_yaw_deg * kPi / 180;
+  const double tilt = uni(rng) * max_tilt_deg * kPi / 180, tilt_dir = uni(rng) * 2 * kPi;
+  const Eigen::Matrix3d R = (Eigen::AngleAxisd(tilt, Eigen::Vector3d(std::cos(tilt_dir), std::sin(tilt_dir), 0)) *
+                             Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()))
+                                .toRotationMatrix();
+  const Eigen::Vector3d centre_pattern(o.inner_corners_x * o.square_mm / 2, o.inner_corners_y * o.square_mm / 2, 0);
+  const double dist = distance_lo + (distance_hi - distance_lo) * uni(rng);
+  const Eigen::Vector3d offset((2 * uni(rng) - 1) * 4.0, (2 * uni(rng) - 1) * 3.0, dist);
+  // camera_from_pattern: the pattern centre lands at `offset` in the camera frame.
+  return Rigid3::from_rotation_matrix(R, offset - R * centre_pattern);
+}
+
+}  // namespace
+
+std::string CalibrationOptions::check() const {
+  if (checkerboard_views < 3 || checkerboard_views > 500) return "checkerboard_views";
+  if (single_wall_views < 3 || single_wall_views > 500) return "single_wall_views";
+  if (inner_corners_x < 2 || inner_corners_y < 2 || inner_corners_x > 30 || inner_corners_y > 30) return "inner_corners";
+  if (!(square_mm > 0.05 && square_mm < 10)) return "square_mm";
+  if (!(wall_depth_mm > 1 && wall_depth_mm < 40)) return "wall_depth_mm";
+  return "";
+}
+
+nlohmann::json write_calibration_recordings(const std::filesystem::path& session_dir, const CameraModel& camera,
+                                            const Rigid3& camera_from_image, const CalibrationOptions& o,
+                                            unsigned seed) {
+  if (const std::string bad = o.check(); !bad.empty()) {
+    throw Error(ErrorKind::kInvalidArgument, "write calibration recordings", bad, "the value is out of range");
+  }
+  namespace fs = std::filesystem;
+  const fs::path root = session_dir / "calibration";
+  fs::create_directories(root / "checkerboard");
+  fs::create_directories(root / "single-wall" / "camera");
+  fs::create_directories(root / "single-wall" / "ultrasound");
+  const nlohmann::json board = {{"inner_corners", {o.inner_corners_x, o.inner_corners_y}}, {"square_mm", o.square_mm}};
+  write_json_file(root / "checkerboard.json", board);
+  write_json_file(root / "single-wall.json",
+                  {{"checkerboard", board},
+                   {"wall_depth_mm", o.wall_depth_mm},
+                   {"wall_plane", "parallel to the pattern, wall_depth_mm below it (on the side away from the camera); "
+                                  "pattern frame: corner (i, j) at (i*square_mm, j*square_mm, 0), +z away from the camera"}});
+  cv::Mat rays(camera.height(), camera.width(), CV_32FC3);
+  for (int y = 0; y < rays.rows; ++y) {
+    for (int x = 0; x < rays.cols; ++x) {
+      const Eigen::Vector3d d = camera.unproject(Eigen::Vector2d(x, y));
+      rays.at<cv::Vec3f>(y, x) = cv::Vec3f(static_cast<float>(d.x()), static_cast<float>(d.y()), static_cast<float>(d.z()));
+    }
+  }
+  const MipTexture tex = board_texture(o);
+  std::mt19937 rng(seed * 101u + 7u);
+  nlohmann::json checker_poses = nlohmann::json::array();
+  for (int i = 0; i < o.checkerboard_views; ++i) {
+    Rigid3 camera_from_pattern;
+    do {
+      camera_from_pattern = random_view(rng, 20.0, 28.0, 30.0, 180.0, o);
+    } while (!all_corners_visible(camera, camera_from_pattern, o));
+    write_png(root / "checkerboard" / name6(i),
+              render_pattern(camera, rays, tex, camera_from_pattern.inverse(), seed * 1000ull + static_cast<unsigned>(i)));
+    checker_poses.push_back(row16(camera_from_pattern));
+  }
+  // Single wall: the probe over a tank whose flat floor lies wall_depth_mm below the
+  // pattern; the camera sees the pattern, the ultrasound the floor as a bright line.
+  nlohmann::json wall_poses = nlohmann::json::array();
+  const double width_mm = o.ultrasound_width * o.ultrasound_spacing_mm;
+  const double depth_mm = o.ultrasound_height * o.ultrasound_spacing_mm;
+  for (int i = 0; i < o.single_wall_views; ++i) {
+    Rigid3 camera_from_pattern, pattern_from_image;
+    for (;;) {
+      camera_from_pattern = random_view(rng, 22.0, 29.0, 20.0, 40.0, o);
+      if (!all_corners_visible(camera, camera_from_pattern, o)) continue;
+      pattern_from_image = camera_from_pattern.inverse() * camera_from_image;
+      // The floor must cross the whole image width well inside the depth range.
+      bool ok = true;
+      for (const double x : {0.0, width_mm}) {
+        const Eigen::Vector3d p0 = pattern_from_image * Eigen::Vector3d(x, 0, 0);
+        const Eigen::Vector3d dir = pattern_from_image.rotate(Eigen::Vector3d::UnitY());
+        if (dir.z() < 0.5) { ok = false; break; }
+        const double depth = (o.wall_depth_mm - p0.z()) / dir.z();
+        ok = ok && depth > 3.0 && depth < depth_mm - 3.0;
+      }
+      if (ok) break;
+    }
+    write_png(root / "single-wall" / "camera" / name6(i),
+              render_pattern(camera, rays, tex, camera_from_pattern.inverse(), seed * 2000ull + static_cast<unsigned>(i)));
+    cv::Mat us(o.ultrasound_height, o.ultrasound_width, CV_8U);
+    const Eigen::Matrix3d R = pattern_from_image.rotation_matrix();
+    for (int r = 0; r < us.rows; ++r) {
+      for (int c = 0; c < us.cols; ++c) {
+        const Eigen::Vector3d p = pattern_from_image * Eigen::Vector3d(c * o.ultrasound_spacing_mm, r * o.ultrasound_spacing_mm, 0);
+        // Specular floor echo: its axial profile is the pulse (0.25 mm sigma), its
+        // strength falls with the beam's angle to the floor normal.
+        const double along_beam = (p.z() - o.wall_depth_mm) / std::max(0.3, R(2, 1));
+        const double incidence = std::pow(std::max(0.0, R(2, 1)), 4.0);
+        double v = 215.0 * incidence * std::exp(-0.5 * std::pow(along_beam / 0.25, 2));
+        v += 60.0 * incidence * std::exp(-0.5 * std::pow((along_beam - o.wall_depth_mm * 0 - 1.2) / 0.5, 2)) *
+             (along_beam > 0 ? 1.0 : 0.0);  // ring-down just behind the floor
+        const std::uint64_t key = (seed * 3000ull + static_cast<std::uint64_t>(i)) * 0x9E3779B97F4A7C15ull +
+                                  static_cast<std::uint64_t>(r * us.cols + c);
+        v += 12.0 + 16.0 * hash_noise(key) + (p.z() > o.wall_depth_mm ? 25.0 : 0.0);
+        us.at<std::uint8_t>(r, c) = static_cast<std::uint8_t>(std::clamp(v, 0.0, 255.0));
+      }
+    }
+    write_png(root / "single-wall" / "ultrasound" / name6(i), us);
+    wall_poses.push_back(row16(camera_from_pattern.inverse()));
+  }
+  return {{"checkerboard_T_camera_board", checker_poses},
+          {"single_wall_T_pattern_camera", wall_poses},
+          {"wall_depth_mm", o.wall_depth_mm},
+          {"square_mm", o.square_mm},
+          {"T_camera_image", row16(camera_from_image)}};
+}
+
+}  // namespace skinmap::sim

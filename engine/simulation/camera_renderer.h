@@ -1,0 +1,110 @@
+// The probe camera's view of the skin: ray casting through the distorted lens onto
+// the surface, texture filtered by each pixel's footprint widened by defocus, probe
+// lighting with vignetting (both move with the probe), the ultrasound gel (a veil of
+// light scattered in the film, sharp glints on droplets and bubbles, and defocused
+// reflections of the LED in the film's gently rippled surface), motion blur over the
+// exposure, and the sensor of a low-cost webcam (thesis 4.1: a USB web camera): a
+// Bayer mosaic with shot and read noise at one of the thesis's exposure levels (3.2.1:
+// each level doubles the exposure time), white balance, bilinear demosaicing, 12-bit
+// quantisation and gamma.
+//
+// Speed: the geometry (ray hit, skin coordinates, footprint, lighting, glint
+// half-vector terms) is smooth over the image, so it is evaluated exactly on a grid
+// every kCell pixels and interpolated bilinearly (error ~1e-3 px on these surfaces);
+// only the texture, the gel and the noise are per pixel. Cells whose corners miss the
+// surface fall back to exact per-pixel ray casting.
+#pragma once
+
+#include <functional>
+
+#include <opencv2/core/mat.hpp>
+
+#include "engine/camera/camera_model.h"
+#include "engine/geometry/rigid3.h"
+#include "engine/simulation/mip_texture.h"
+
+namespace skinmap::sim {
+
+class Surface;
+
+struct CameraLook {
+  int exposure_level = 3;          // 1..4; level 3 is the thesis's working level
+  double base_exposure_ms = 2.0;   // exposure time at level 1; doubles per level
+  double focus_mm = 27.5;          // focal plane distance
+  double aperture_mm = 1.0;        // entrance pupil; sets the defocus blur
+  double lens_blur_px = 0.7;       // in-focus blur (diffraction, lens, Bayer demosaicing)
+  // Photo-electrons (green pixel) at full scale at level 3: a webcam at the analog gain
+  // it needs under the probe's LED, so far below the pixel's full well; red and blue
+  // pixels collect less and white balance amplifies them (qe_*).
+  double full_well_e = 1400.0;
+  double read_noise_e = 7.0;       // readout and ADC at that gain
+  double qe_blue = 0.55, qe_red = 0.75;  // relative to green under the LED's spectrum
+  double led_power = 1.0;          // relative LED irradiance at the nominal distance
+  double led_x_mm = 7.0;           // LED position in the camera frame (z = 0 plane)
+  double led_y_mm = -5.0;
+  double ambient = 0.15;           // diffuse light scattered inside the housing
+  double gel_specular = 0.25;      // strength of glints off gel droplets and bubbles
+  double gel_shininess = 400.0;
+  double gel_slope = 0.12;         // RMS slope of the droplets' surfaces
+  double gel_film_specular = 0.6;  // reflection of the LED in the film's free surface
+  double gel_film_slope = 0.02;    // RMS slope of the film's long ripples
+  double gel_haze = 0.02;          // light back-scattered inside the film (a veil)
+  // Viscous gel keeps streaks from spreading (water and oil level out, which is why
+  // the thesis finds them optically better, 3.2): the skin is seen through a rippled
+  // refracting surface, displaced by about thickness (1 - 1/n) slope, and the ray
+  // from a skin point leaves the gel elsewhere for each view, so the displacement
+  // differs between frames.
+  double gel_thickness_mm = 1.0;
+  double gel_streak_slope = 0.15;  // RMS slope of the spreading streaks (along u)
+  double vignetting = 0.35;        // extra radial fall-off at the image corner
+  std::string check() const;       // first bad field, or ""
+};
+
+class CameraRenderer {
+ public:
+  // `gel_seed` chooses the gel ripples (fresh gel for every visit); the region the
+  // gel covers is the texture's.
+  CameraRenderer(const CameraModel& camera, const Surface& surface, const MipTexture& texture,
+                 const CameraLook& look, unsigned gel_seed);
+
+  // An 8-bit BGR frame. `pose_at(t)` gives world_from_camera at any time: the frame is
+  // exposed over [t - e/2, t + e/2]. `noise_seed` makes the sensor noise reproducible.
+  // `exposure_level` 1..4 overrides the look's (0: keep it), so one scene can be seen at
+  // every level with the same gel and light, as in the thesis's experiment (3.2.1).
+  cv::Mat render(const std::function<Rigid3(double)>& pose_at, double t, std::uint64_t noise_seed,
+                 int exposure_level = 0) const;
+
+  // Noise-free linear radiance (CV_32FC3, ~[0, 1]) of the view from `world_from_camera`,
+  // without motion blur: what render() integrates.
+  cv::Mat radiance(const Rigid3& world_from_camera) const;
+
+  double exposure_ms(int exposure_level = 0) const;
+
+ private:
+  // The view's diffuse radiance with droplet glints (CV_32FC3) and the film's blurred
+  // LED reflection (CV_32F, white), before motion blur and the sensor.
+  void render_radiance(const Rigid3& world_from_camera, cv::Mat& diffuse, cv::Mat& film) const;
+
+  const CameraModel camera_;
+  const Surface& surface_;
+  const MipTexture& texture_;
+  CameraLook look_;
+  struct Node;
+  static constexpr int kCell = 8;
+  // Exact geometry of one ray: false when it misses the surface.
+  bool trace(const Eigen::Matrix3d& R, const Eigen::Vector3d& C, const Eigen::Vector3d& led,
+             const Eigen::Vector3d& dc, double pix_angle, double vignette, Node& node) const;
+  void shade(const Node& n, float* bgr, float& film_glint) const;
+  Eigen::Vector3d ray(double x, double y, double* pix_angle, double* vignette) const;
+
+  cv::Mat rays_;        // CV_64FC3 unit rays at the grid nodes
+  cv::Mat node_angle_;  // CV_64F angle subtended by a pixel at the nodes, rad
+  cv::Mat node_vig_;    // CV_64F vignetting at the nodes
+  int nodes_x_ = 0, nodes_y_ = 0;
+  cv::Mat gel_;         // CV_32FC4 slopes in (u, v): droplets and streaks (0, 1), film (2, 3)
+  double gel_step_ = 0.1;
+  double glint_cutoff_ = 0.97, film_cutoff_ = 0.99;
+  double film_defocus_px_ = 0.0;  // blur sigma of the LED's virtual image in the film
+};
+
+}  // namespace skinmap::sim

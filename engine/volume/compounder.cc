@@ -1,0 +1,583 @@
+#include "engine/volume/compounder.h"
+
+#include <algorithm>
+#include <cmath>
+#include <condition_variable>
+#include <functional>
+#include <limits>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include <Eigen/Geometry>
+#include <Eigen/LU>
+
+#include "engine/core/error.h"
+
+namespace skinmap {
+namespace {
+
+// IGSIO's fixed-point format: 14 fractional bits in an int.
+constexpr int kFixedOne = 1 << 14;
+constexpr int kFixedHalf = 1 << 13;
+inline int to_fixed(double v) { return static_cast<int>(std::nearbyint(v * kFixedOne)); }
+inline int fixed_multiply(int a, int b) { return (a * b + kFixedHalf) >> 14; }
+
+// floor() without a libm call; callers keep |v| far inside int range.
+inline int fast_floor(double v) {
+  const int i = static_cast<int>(v);
+  return i - (v < i ? 1 : 0);
+}
+
+constexpr float kAccMultiplier = 256.0f;   // IGSIO ACCUMULATION_MULTIPLIER
+constexpr float kAccMaximum = 65535.0f;    // IGSIO ACCUMULATION_MAXIMUM
+constexpr float kAccThreshold = 65279.0f;  // IGSIO ACCUMULATION_THRESHOLD
+
+// A frame placed in voxel coordinates: voxel position of pixel (x, y) is
+// origin + x * step_x + y * step_y.
+struct FramePlacement {
+  double origin[3];
+  double step_x[3];
+  double step_y[3];
+  int origin_fixed[3];
+  int step_x_fixed[3];
+  int step_y_fixed[3];
+  int slab_axis = 2;
+};
+
+// The voxel box one thread may write: [lo, hi] per axis.
+struct Box {
+  int lo[3];
+  int hi[3];
+};
+
+// Runs task(t) for t in [0, n) on n threads (the caller is thread 0) and waits.
+class WorkerPool {
+ public:
+  explicit WorkerPool(int threads) {
+    for (int t = 1; t < threads; ++t) workers_.emplace_back([this, t] { loop(t); });
+  }
+  ~WorkerPool() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    start_.notify_all();
+    for (std::thread& w : workers_) w.join();
+  }
+  int size() const { return static_cast<int>(workers_.size()) + 1; }
+
+  void run(const std::function<void(int)>& task) {
+    if (workers_.empty()) {
+      task(0);
+      return;
+    }
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      task_ = &task;
+      pending_ = static_cast<int>(workers_.size());
+      ++generation_;
+    }
+    start_.notify_all();
+    task(0);
+    std::unique_lock<std::mutex> lock(mutex_);
+    done_.wait(lock, [this] { return pending_ == 0; });
+    task_ = nullptr;
+  }
+
+ private:
+  void loop(int index) {
+    std::int64_t seen = 0;
+    for (;;) {
+      const std::function<void(int)>* task = nullptr;
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        start_.wait(lock, [&] { return stop_ || generation_ != seen; });
+        if (stop_) return;
+        seen = generation_;
+        task = task_;
+      }
+      (*task)(index);
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        --pending_;
+      }
+      done_.notify_one();
+    }
+  }
+
+  std::vector<std::thread> workers_;
+  std::mutex mutex_;
+  std::condition_variable start_;
+  std::condition_variable done_;
+  const std::function<void(int)>* task_ = nullptr;
+  std::int64_t generation_ = 0;
+  int pending_ = 0;
+  bool stop_ = false;
+};
+
+}  // namespace
+
+struct Compounder::Impl {
+  VolumeGrid grid;
+  ReconstructionOptions options;
+  int width = 0;
+  int height = 0;
+  ClipMask mask;
+  // Interleaved (value, weight) per voxel: one cache line serves both channels of a
+  // voxel, which halves the cache misses of a scattered splat.
+  std::vector<float> acc;
+  // Per-thread column -> voxel index scratch of the NN fast path.
+  std::vector<std::vector<std::int32_t>> scratch;
+  std::int64_t frames = 0;
+  std::unique_ptr<WorkerPool> pool;
+  Eigen::Matrix4d voxel_from_world;
+
+  // Columns [first, last] of `span` whose voxel coordinates may fall inside `box`;
+  // exact tests follow per pixel. The margin is two voxels: a linear splat reaches one
+  // voxel, and IGSIO-compatible positions are fixed-point, up to ~0.05 voxel away from
+  // the double positions tested here. With one voxel, a pixel whose fixed-point cell
+  // touched a slab while its double position lay just outside was dropped by that
+  // slab's thread only, so 1 and 2 threads differed (1 voxel of LN_MEAN on the spine).
+  bool restrict_span(const PixelSpan& span, const double row_origin[3], const double step[3], const Box& box,
+                     int& first, int& last) const {
+    double lo_x = span.begin;
+    double hi_x = span.end;
+    for (int a = 0; a < 3; ++a) {
+      const double lo_c = box.lo[a] - 2.0;
+      const double hi_c = box.hi[a] + 2.0;
+      if (std::fabs(step[a]) < 1e-12) {
+        if (row_origin[a] < lo_c || row_origin[a] > hi_c) return false;
+        continue;
+      }
+      double t0 = (lo_c - row_origin[a]) / step[a];
+      double t1 = (hi_c - row_origin[a]) / step[a];
+      if (t0 > t1) std::swap(t0, t1);
+      lo_x = std::max(lo_x, std::floor(t0) - 1.0);
+      hi_x = std::min(hi_x, std::ceil(t1) + 1.0);
+      if (lo_x > hi_x) return false;
+    }
+    first = static_cast<int>(lo_x);
+    last = static_cast<int>(hi_x);
+    return first <= last;
+  }
+
+  // The NN hot path, for grids whose voxel indices fit an int32. Two passes: voxel
+  // indices of the whole span first (a branch-free loop the compiler vectorises), then
+  // the splat, where runs of consecutive pixels landing in one voxel (about six at
+  // 0.5 mm) are summed in a register and written once. The positions are computed by
+  // the same expression as nn_exact, and sums of uint8 values are exact integers in
+  // float below 2^24 (65793 full-scale pixels in one voxel), so the result is the same.
+  template <Compounding C>
+  void nn_runs(const std::uint8_t* row, int first, int last, const double p[3], const double s[3], const Box& box,
+               std::vector<std::int32_t>& index) {
+    const int nx = grid.dims[0];
+    const int nxy = nx * grid.dims[1];
+    const int n = last - first + 1;
+    if (index.size() < static_cast<std::size_t>(n)) index.resize(static_cast<std::size_t>(n));
+    std::int32_t* out = index.data();
+    const int lo0 = box.lo[0], lo1 = box.lo[1], lo2 = box.lo[2];
+    const int hi0 = box.hi[0], hi1 = box.hi[1], hi2 = box.hi[2];
+    for (int t = 0; t < n; ++t) {
+      const int x = first + t;
+      const int i = fast_floor(p[0] + x * s[0] + 0.5);
+      const int j = fast_floor(p[1] + x * s[1] + 0.5);
+      const int k = fast_floor(p[2] + x * s[2] + 0.5);
+      const bool inside = i >= lo0 && i <= hi0 && j >= lo1 && j <= hi1 && k >= lo2 && k <= hi2;
+      out[t] = inside ? k * nxy + j * nx + i : -1;
+    }
+    float* a = acc.data();
+    const std::uint8_t* in = row + first;
+    int t = 0;
+    while (t < n) {
+      const std::int32_t v = out[t];
+      if (v < 0) {
+        ++t;
+        continue;
+      }
+      int sum = in[t], count = 1, best = in[t], latest = in[t];
+      for (++t; t < n && out[t] == v; ++t) {
+        sum += in[t];
+        best = std::max(best, static_cast<int>(in[t]));
+        latest = in[t];
+        ++count;
+      }
+      float* cell = a + 2 * static_cast<std::size_t>(v);
+      if constexpr (C == Compounding::kMean) {
+        cell[0] += static_cast<float>(sum);
+      } else if constexpr (C == Compounding::kMaximum) {
+        cell[0] = std::max(cell[0], static_cast<float>(best));
+      } else {
+        cell[0] = static_cast<float>(latest);
+      }
+      cell[1] += static_cast<float>(count);
+    }
+  }
+
+  template <Compounding C>
+  void nn_exact(const std::uint8_t* row, int first, int last, const double p[3], const double s[3],
+                const Box& box) {
+    const int nx = grid.dims[0];
+    const std::int64_t nxy = static_cast<std::int64_t>(nx) * grid.dims[1];
+    float* val = acc.data();
+    float* wt = acc.data() + 1;
+    for (int x = first; x <= last; ++x) {
+      const int i = fast_floor(p[0] + x * s[0] + 0.5);
+      const int j = fast_floor(p[1] + x * s[1] + 0.5);
+      const int k = fast_floor(p[2] + x * s[2] + 0.5);
+      if (i < box.lo[0] || i > box.hi[0] || j < box.lo[1] || j > box.hi[1] || k < box.lo[2] || k > box.hi[2])
+        continue;
+      const std::int64_t v = k * nxy + static_cast<std::int64_t>(j) * nx + i;
+      const float in = row[x];
+      if constexpr (C == Compounding::kMean) {
+        val[2 * v] += in;
+      } else if constexpr (C == Compounding::kMaximum) {
+        val[2 * v] = std::max(val[2 * v], in);
+      } else {
+        val[2 * v] = in;
+      }
+      wt[2 * v] += 1.0f;
+    }
+  }
+
+  template <Compounding C>
+  void linear_exact(const std::uint8_t* row, int first, int last, const double p[3], const double s[3],
+                    const Box& box) {
+    const int nx = grid.dims[0];
+    const int ny = grid.dims[1];
+    const int nz = grid.dims[2];
+    const std::int64_t nxy = static_cast<std::int64_t>(nx) * ny;
+    float* val = acc.data();
+    float* wt = acc.data() + 1;
+    for (int x = first; x <= last; ++x) {
+      const double px = p[0] + x * s[0];
+      const double py = p[1] + x * s[1];
+      const double pz = p[2] + x * s[2];
+      const int i0 = fast_floor(px);
+      const int j0 = fast_floor(py);
+      const int k0 = fast_floor(pz);
+      const float fx = static_cast<float>(px - i0);
+      const float fy = static_cast<float>(py - j0);
+      const float fz = static_cast<float>(pz - k0);
+      const int i1 = i0 + (fx != 0.0f);
+      const int j1 = j0 + (fy != 0.0f);
+      const int k1 = k0 + (fz != 0.0f);
+      // Like IGSIO, a pixel is dropped unless all its neighbours are in the volume.
+      if (i0 < 0 || j0 < 0 || k0 < 0 || i1 >= nx || j1 >= ny || k1 >= nz) continue;
+      const float rx = 1.0f - fx, ry = 1.0f - fy, rz = 1.0f - fz;
+      const float in = row[x];
+      if constexpr (C == Compounding::kMean) {
+        // The common case, the whole cell inside this thread's box: no per-corner tests.
+        // A zero-weight corner adds +0 (and aliases a real corner), which changes no
+        // float, so skipping the w == 0 test below gives the same sums.
+        if (i0 >= box.lo[0] && i1 <= box.hi[0] && j0 >= box.lo[1] && j1 <= box.hi[1] && k0 >= box.lo[2] &&
+            k1 <= box.hi[2]) {
+          float* base = val + 2 * (k0 * nxy + static_cast<std::int64_t>(j0) * nx + i0);
+          const std::int64_t di = 2 * (i1 - i0), dj = 2 * (j1 - j0) * static_cast<std::int64_t>(nx),
+                             dk = 2 * (k1 - k0) * nxy;
+          const float wxy[4] = {rx * ry, rx * fy, fx * ry, fx * fy};
+          const std::int64_t off[4] = {0, dj, di, di + dj};
+          for (int c = 0; c < 4; ++c) {
+            float* lo = base + off[c];
+            float* hi = lo + dk;
+            const float w0 = wxy[c] * rz, w1 = wxy[c] * fz;
+            lo[0] += w0 * in;
+            lo[1] += w0;
+            hi[0] += w1 * in;
+            hi[1] += w1;
+          }
+          continue;
+        }
+      }
+      const int ci[2] = {i0, i1};
+      const int cj[2] = {j0, j1};
+      const int ck[2] = {k0, k1};
+      const float wx[2] = {rx, fx};
+      const float wy[2] = {ry, fy};
+      const float wz[2] = {rz, fz};
+      for (int c = 0; c < 8; ++c) {
+        const int a = c >> 2, b = (c >> 1) & 1, d = c & 1;
+        const float w = wx[a] * wy[b] * wz[d];
+        if (w == 0.0f) continue;
+        const int i = ci[a], j = cj[b], k = ck[d];
+        if (i < box.lo[0] || i > box.hi[0] || j < box.lo[1] || j > box.hi[1] || k < box.lo[2] || k > box.hi[2])
+          continue;
+        const std::int64_t v = k * nxy + static_cast<std::int64_t>(j) * nx + i;
+        if constexpr (C == Compounding::kMean) {
+          val[2 * v] += w * in;
+          wt[2 * v] += w;
+        } else {
+          // A pixel in the middle of 8 voxels (weight 1/8 each) still counts for all of
+          // them; below that it only counts for nearer voxels (IGSIO's rule).
+          if (w < 0.125f) continue;
+          if constexpr (C == Compounding::kMaximum) {
+            val[2 * v] = std::max(val[2 * v], in);
+          } else {
+            val[2 * v] = in;
+          }
+          wt[2 * v] += w;
+        }
+      }
+    }
+  }
+
+  template <Compounding C>
+  void nn_igsio(const std::uint8_t* row, int first, int last, const int p[3], const int s[3], const Box& box) {
+    const int nx = grid.dims[0];
+    const std::int64_t nxy = static_cast<std::int64_t>(nx) * grid.dims[1];
+    float* val = acc.data();
+    float* buf = acc.data() + 1;
+    for (int x = first; x <= last; ++x) {
+      const int i = (p[0] + x * s[0] + kFixedHalf) >> 14;
+      const int j = (p[1] + x * s[1] + kFixedHalf) >> 14;
+      const int k = (p[2] + x * s[2] + kFixedHalf) >> 14;
+      if (i < box.lo[0] || i > box.hi[0] || j < box.lo[1] || j > box.hi[1] || k < box.lo[2] || k > box.hi[2])
+        continue;
+      const std::int64_t v = k * nxy + static_cast<std::int64_t>(j) * nx + i;
+      const int in = row[x];
+      if constexpr (C == Compounding::kMean) {
+        const int a = static_cast<int>(buf[2 * v]);
+        if (a <= kAccThreshold) {
+          const int newa = a + 256;
+          val[2 * v] = static_cast<float>((in * 256 + static_cast<int>(val[2 * v]) * a) / newa);
+          buf[2 * v] = static_cast<float>(std::min(newa, 65535));
+        } else {
+          // IGSIO's saturated mode: a recursive filter, truncated to uint8.
+          val[2 * v] = static_cast<float>(static_cast<std::uint8_t>(in * (1.0 / 256) + val[2 * v] * (255.0 / 256)));
+        }
+      } else {
+        if constexpr (C == Compounding::kMaximum) {
+          val[2 * v] = std::max(val[2 * v], static_cast<float>(in));
+        } else {
+          val[2 * v] = static_cast<float>(in);
+        }
+        buf[2 * v] = kAccMultiplier;
+      }
+    }
+  }
+
+  template <Compounding C>
+  void linear_igsio(const std::uint8_t* row, int first, int last, const int p[3], const int s[3],
+                    const Box& box) {
+    const int nx = grid.dims[0];
+    const int ny = grid.dims[1];
+    const int nz = grid.dims[2];
+    const std::int64_t nxy = static_cast<std::int64_t>(nx) * ny;
+    float* val = acc.data();
+    float* buf = acc.data() + 1;
+    for (int x = first; x <= last; ++x) {
+      const int px = p[0] + x * s[0];
+      const int py = p[1] + x * s[1];
+      const int pz = p[2] + x * s[2];
+      const int i0 = px >> 14, j0 = py >> 14, k0 = pz >> 14;
+      const int fx = px - (i0 << 14), fy = py - (j0 << 14), fz = pz - (k0 << 14);
+      const int i1 = i0 + (fx != 0), j1 = j0 + (fy != 0), k1 = k0 + (fz != 0);
+      if (i0 < 0 || j0 < 0 || k0 < 0 || i1 >= nx || j1 >= ny || k1 >= nz) continue;
+      const int rx = kFixedOne - fx, ry = kFixedOne - fy, rz = kFixedOne - fz;
+      const int ryrz = fixed_multiply(ry, rz), ryfz = fixed_multiply(ry, fz);
+      const int fyrz = fixed_multiply(fy, rz), fyfz = fixed_multiply(fy, fz);
+      const int fdx[8] = {fixed_multiply(rx, ryrz), fixed_multiply(rx, ryfz), fixed_multiply(rx, fyrz),
+                          fixed_multiply(rx, fyfz), fixed_multiply(fx, ryrz), fixed_multiply(fx, ryfz),
+                          fixed_multiply(fx, fyrz), fixed_multiply(fx, fyfz)};
+      // Corner j: x from bit 2, y from bit 1, z from bit 0 (IGSIO's idx[] order).
+      const int in = row[x];
+      for (int c = 7; c >= 0; --c) {
+        const int f = fdx[c];
+        if (f == 0) continue;
+        const int i = (c & 4) ? i1 : i0, j = (c & 2) ? j1 : j0, k = (c & 1) ? k1 : k0;
+        if (i < box.lo[0] || i > box.hi[0] || j < box.lo[1] || j > box.hi[1] || k < box.lo[2] || k > box.hi[2])
+          continue;
+        const std::int64_t v = k * nxy + static_cast<std::int64_t>(j) * nx + i;
+        const std::int64_t a_old = static_cast<std::int64_t>(buf[2 * v]);
+        std::int64_t a_fixed = a_old * 64;  // acc / 256 in fixed point
+        if constexpr (C == Compounding::kMean) {
+          const std::int64_t r = a_fixed;
+          a_fixed = f + r;
+          const std::int64_t num = static_cast<std::int64_t>(f) * in + r * static_cast<std::int64_t>(val[2 * v]);
+          const std::int64_t ratio =
+              static_cast<std::int64_t>(std::nearbyint(static_cast<double>(num) / static_cast<double>(a_fixed) * kFixedOne));
+          val[2 * v] = static_cast<float>((ratio + kFixedHalf) >> 14);
+        } else {
+          if (f < 2048) continue;  // weight 0.125 in fixed point
+          if constexpr (C == Compounding::kMaximum) {
+            if (in <= static_cast<int>(val[2 * v])) continue;
+          }
+          val[2 * v] = static_cast<float>(in);
+          a_fixed = f;
+        }
+        const std::int64_t newa = a_fixed * 256;  // fixed; value newa / 2^14
+        if (newa >= static_cast<std::int64_t>(65535) << 14) {
+          buf[2 * v] = kAccMaximum;
+        } else {
+          buf[2 * v] = static_cast<float>((newa + kFixedHalf) >> 14);
+        }
+      }
+    }
+  }
+
+  void paste(const std::uint8_t* pixels, const FramePlacement& f, const Box& box, std::vector<std::int32_t>& index) {
+    const bool linear = options.interpolation == Interpolation::kLinear;
+    const bool igsio = options.arithmetic == Arithmetic::kIgsioCompatible;
+    const bool int32_index = grid.voxel_count() <= std::numeric_limits<std::int32_t>::max();
+    for (int y = 0; y < height; ++y) {
+      const RowSpans& spans = mask.rows[static_cast<std::size_t>(y)];
+      if (spans.count == 0) continue;
+      const double p[3] = {f.origin[0] + y * f.step_y[0], f.origin[1] + y * f.step_y[1],
+                           f.origin[2] + y * f.step_y[2]};
+      const int pi[3] = {f.origin_fixed[0] + y * f.step_y_fixed[0], f.origin_fixed[1] + y * f.step_y_fixed[1],
+                         f.origin_fixed[2] + y * f.step_y_fixed[2]};
+      const std::uint8_t* row = pixels + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
+      for (int s = 0; s < spans.count; ++s) {
+        int first = 0, last = -1;
+        if (!restrict_span(spans.spans[s], p, f.step_x, box, first, last)) continue;
+        switch (options.compounding) {
+          case Compounding::kMean:
+            if (igsio) {
+              linear ? linear_igsio<Compounding::kMean>(row, first, last, pi, f.step_x_fixed, box)
+                     : nn_igsio<Compounding::kMean>(row, first, last, pi, f.step_x_fixed, box);
+            } else {
+              if (linear) linear_exact<Compounding::kMean>(row, first, last, p, f.step_x, box);
+              else if (int32_index) nn_runs<Compounding::kMean>(row, first, last, p, f.step_x, box, index);
+              else nn_exact<Compounding::kMean>(row, first, last, p, f.step_x, box);
+            }
+            break;
+          case Compounding::kMaximum:
+            if (igsio) {
+              linear ? linear_igsio<Compounding::kMaximum>(row, first, last, pi, f.step_x_fixed, box)
+                     : nn_igsio<Compounding::kMaximum>(row, first, last, pi, f.step_x_fixed, box);
+            } else {
+              if (linear) linear_exact<Compounding::kMaximum>(row, first, last, p, f.step_x, box);
+              else if (int32_index) nn_runs<Compounding::kMaximum>(row, first, last, p, f.step_x, box, index);
+              else nn_exact<Compounding::kMaximum>(row, first, last, p, f.step_x, box);
+            }
+            break;
+          case Compounding::kLatest:
+            if (igsio) {
+              linear ? linear_igsio<Compounding::kLatest>(row, first, last, pi, f.step_x_fixed, box)
+                     : nn_igsio<Compounding::kLatest>(row, first, last, pi, f.step_x_fixed, box);
+            } else {
+              if (linear) linear_exact<Compounding::kLatest>(row, first, last, p, f.step_x, box);
+              else if (int32_index) nn_runs<Compounding::kLatest>(row, first, last, p, f.step_x, box, index);
+              else nn_exact<Compounding::kLatest>(row, first, last, p, f.step_x, box);
+            }
+            break;
+        }
+      }
+    }
+  }
+};
+
+std::uint64_t Compounder::memory_bytes(const VolumeGrid& grid) {
+  return static_cast<std::uint64_t>(std::max<std::int64_t>(0, grid.voxel_count())) *
+         (2 * sizeof(float) + sizeof(std::uint8_t));
+}
+
+Compounder::Compounder(const VolumeGrid& grid, const ReconstructionOptions& options, int width, int height)
+    : impl_(std::make_unique<Impl>()) {
+  if (const std::string bad = options.check(); !bad.empty())
+    throw Error(ErrorKind::kInvalidArgument, "start compounding", "options", bad);
+  if (grid.dims[0] < 1 || grid.dims[1] < 1 || grid.dims[2] < 1)
+    throw Error(ErrorKind::kInvalidArgument, "start compounding", "grid", "the output grid has no voxels");
+  if (width < 1 || height < 1)
+    throw Error(ErrorKind::kInvalidArgument, "start compounding", "frame size", "frames have no pixels");
+  const std::uint64_t bytes = memory_bytes(grid);
+  if (bytes > options.max_memory_bytes)
+    throw Error(ErrorKind::kLimitExceeded, "start compounding",
+                "grid " + std::to_string(grid.dims[0]) + "x" + std::to_string(grid.dims[1]) + "x" +
+                    std::to_string(grid.dims[2]),
+                "needs " + std::to_string(bytes >> 20) + " MiB, above the limit of " +
+                    std::to_string(options.max_memory_bytes >> 20) + " MiB; use a coarser spacing or raise the limit");
+  Impl& s = *impl_;
+  s.grid = grid;
+  s.options = options;
+  s.width = width;
+  s.height = height;
+  s.mask = make_clip_mask(width, height, options.clip, options.fan);
+  const auto n = static_cast<std::size_t>(grid.voxel_count());
+  s.acc.assign(2 * n, 0.0f);
+  s.scratch.resize(static_cast<std::size_t>(std::max(1, options.threads)));
+  s.voxel_from_world = grid.voxel_from_world();
+  s.pool = std::make_unique<WorkerPool>(options.threads);
+}
+
+Compounder::~Compounder() = default;
+
+std::int64_t Compounder::frames_added() const { return impl_->frames; }
+const ClipMask& Compounder::mask() const { return impl_->mask; }
+
+void Compounder::add_frame(const std::uint8_t* pixels, const Eigen::Matrix4d& reference_from_pixel) {
+  Impl& s = *impl_;
+  if (!reference_from_pixel.allFinite())
+    throw Error(ErrorKind::kInvalidArgument, "paste frame", "frame " + std::to_string(s.frames),
+                "its pose is not finite");
+  const Eigen::Matrix4d m = s.voxel_from_world * reference_from_pixel;
+  FramePlacement f;
+  for (int a = 0; a < 3; ++a) {
+    f.step_x[a] = m(a, 0);
+    f.step_y[a] = m(a, 1);
+    f.origin[a] = m(a, 3);
+    f.step_x_fixed[a] = to_fixed(m(a, 0));
+    f.step_y_fixed[a] = to_fixed(m(a, 1));
+    f.origin_fixed[a] = to_fixed(m(a, 3));
+  }
+  // Fixed-point positions must fit an int for every pixel; frames that far off the
+  // grid cannot contribute anyway.
+  const double reach = std::fabs(m(0, 3)) + std::fabs(m(1, 3)) + std::fabs(m(2, 3)) +
+                       s.width * (std::fabs(m(0, 0)) + std::fabs(m(1, 0)) + std::fabs(m(2, 0))) +
+                       s.height * (std::fabs(m(0, 1)) + std::fabs(m(1, 1)) + std::fabs(m(2, 1)));
+  if (reach > 100000.0) {
+    ++s.frames;
+    return;
+  }
+  // Slabs along the volume axis most parallel to the frame keep threads equally busy.
+  const Eigen::Vector3d normal = m.block<3, 1>(0, 0).cross(m.block<3, 1>(0, 1));
+  int axis = 0;
+  for (int a = 1; a < 3; ++a)
+    if (std::fabs(normal[a]) < std::fabs(normal[axis])) axis = a;
+  f.slab_axis = axis;
+  const int threads = s.pool->size();
+  const int extent = s.grid.dims[axis];
+  s.pool->run([&](int t) {
+    Box box;
+    for (int a = 0; a < 3; ++a) {
+      box.lo[a] = 0;
+      box.hi[a] = s.grid.dims[a] - 1;
+    }
+    box.lo[axis] = static_cast<int>(static_cast<std::int64_t>(extent) * t / threads);
+    box.hi[axis] = static_cast<int>(static_cast<std::int64_t>(extent) * (t + 1) / threads) - 1;
+    if (box.lo[axis] > box.hi[axis]) return;
+    s.paste(pixels, f, box, s.scratch[static_cast<std::size_t>(t)]);
+  });
+  ++s.frames;
+}
+
+CompoundedVolume Compounder::finish() {
+  Impl& s = *impl_;
+  CompoundedVolume out;
+  out.grid = s.grid;
+  const std::size_t n = s.acc.size() / 2;
+  out.voxels.assign(n, 0);
+  const bool mean_exact = s.options.compounding == Compounding::kMean && s.options.arithmetic == Arithmetic::kExact;
+  const bool igsio = s.options.arithmetic == Arithmetic::kIgsioCompatible;
+  std::int64_t hit = 0, saturated = 0;
+  for (std::size_t v = 0; v < n; ++v) {
+    const float w = s.acc[2 * v + 1];
+    if (w <= 0.0f) continue;
+    ++hit;
+    if (igsio && w >= kAccMaximum) ++saturated;
+    float g = mean_exact ? s.acc[2 * v] / w : s.acc[2 * v];
+    g = std::min(255.0f, std::max(0.0f, g));
+    out.voxels[v] = static_cast<std::uint8_t>(g + 0.5f);
+  }
+  out.voxels_hit = hit;
+  out.saturated_voxels = saturated;
+  // The weights move to the front of the accumulator buffer (reading ahead of writing),
+  // which then becomes out.weight: no second buffer, so the peak stays at 9 bytes per
+  // voxel; its spare capacity goes when the result does.
+  for (std::size_t v = 0; v < n; ++v) s.acc[v] = s.acc[2 * v + 1];
+  s.acc.resize(n);
+  out.weight = std::move(s.acc);
+  return out;
+}
+
+}  // namespace skinmap

@@ -1,0 +1,71 @@
+// Freehand compounding: pastes tracked 2-D frames into a voxel grid, one frame at a
+// time, so a session is never held decoded.
+//
+// Splatting is pixel-driven (each selected pixel goes to its nearest voxel, or is spread
+// over its 8 neighbours with trilinear weights) like PLUS/IGSIO, with the same pixel
+// selection and grid, so PLUS configs give comparable volumes.
+//
+// Accumulators: per voxel a float value channel and a float weight channel (8 bytes),
+// so nothing saturates however many pixels land in a voxel (IGSIO's 16-bit buffer
+// saturates after 255 pixel-equivalents). Arithmetic::kIgsioCompatible instead
+// reproduces IGSIO's running uint8 mean, 16-bit buffer and 14-bit fixed-point positions,
+// for peer checks against PLUS reference volumes.
+//
+// Threads: each frame is split into slabs of the volume along the axis most parallel to
+// the frame; a voxel is only ever written by the thread owning its slab, in frame, row,
+// column order. The result is therefore byte-identical for any thread count.
+//
+// Memory: memory_bytes(grid) = 9 bytes per voxel (two float channels and the uint8
+// output), checked against options.max_memory_bytes before allocating.
+//
+// Thread-safety: a Compounder is used from one thread; it runs its own workers.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "engine/volume/clip_mask.h"
+#include "engine/volume/reconstruction_options.h"
+#include "engine/volume/volume_grid.h"
+
+namespace skinmap {
+
+struct CompoundedVolume {
+  VolumeGrid grid;
+  std::vector<std::uint8_t> voxels;  // grey value; 0 where no pixel contributed
+  std::vector<float> weight;         // summed interpolation weight (pixels for NN); 0 = hole
+  std::int64_t voxels_hit = 0;
+  // Voxels whose IGSIO-compatible 16-bit accumulator reached its maximum (always 0 in
+  // exact arithmetic, which cannot saturate).
+  std::int64_t saturated_voxels = 0;
+};
+
+class Compounder {
+ public:
+  // Throws Error(kInvalidArgument) for bad options or an empty grid, and
+  // Error(kLimitExceeded) when memory_bytes(grid) exceeds options.max_memory_bytes.
+  Compounder(const VolumeGrid& grid, const ReconstructionOptions& options, int width, int height);
+  ~Compounder();
+  Compounder(const Compounder&) = delete;
+  Compounder& operator=(const Compounder&) = delete;
+
+  // pixels: width*height uint8, row-major. reference_from_pixel maps (column, row, 0, 1)
+  // to the grid's world frame in mm.
+  void add_frame(const std::uint8_t* pixels, const Eigen::Matrix4d& reference_from_pixel);
+  std::int64_t frames_added() const;
+  const ClipMask& mask() const;
+
+  // Converts the accumulators to grey values; the Compounder is spent afterwards.
+  CompoundedVolume finish();
+
+  static std::uint64_t memory_bytes(const VolumeGrid& grid);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace skinmap

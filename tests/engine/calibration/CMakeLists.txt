@@ -1,0 +1,1 @@
+skinmap_test(skinmap_calibration_tests SOURCES camera_calibration_test.cc LIBS skinmap_calibration skinmap_io)

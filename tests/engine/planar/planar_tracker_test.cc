@@ -1,0 +1,96 @@
+#include "engine/planar/planar_tracker.h"
+
+#include <gtest/gtest.h>
+
+#include "engine/io/session_bundle.h"
+#include "tests/support/shared_data.h"
+
+namespace skinmap {
+namespace {
+
+struct PoseErrors {
+  double mean_mm = 0.0, max_mm = 0.0, mean_deg = 0.0, max_deg = 0.0;
+  int tracked = 0;
+};
+
+// Errors of every ultrasound image pose relative to the first one (thesis 6.3.2): the
+// world frames of truth and estimate differ, relative poses do not.
+PoseErrors relative_image_pose_errors(const PlanarTrackingResult& result, const GroundTruth& truth,
+                                      const Rigid3& camera_from_image) {
+  PoseErrors e;
+  std::size_t first = 0;
+  while (first < result.frames.size() && !result.frames[first].tracked) ++first;
+  const Rigid3 est_first = result.frames[first].world_from_camera * camera_from_image;
+  const Rigid3 true_first = truth.world_from_camera[first] * camera_from_image;
+  for (std::size_t i = 0; i < result.frames.size(); ++i) {
+    if (!result.frames[i].tracked) continue;
+    const Rigid3 est = est_first.inverse() * (result.frames[i].world_from_camera * camera_from_image);
+    const Rigid3 real = true_first.inverse() * (truth.world_from_camera[i] * camera_from_image);
+    const double mm = translation_distance(est, real), deg = rotation_distance_deg(est, real);
+    e.mean_mm += mm;
+    e.mean_deg += deg;
+    e.max_mm = std::max(e.max_mm, mm);
+    e.max_deg = std::max(e.max_deg, deg);
+    ++e.tracked;
+  }
+  e.mean_mm /= e.tracked;
+  e.mean_deg /= e.tracked;
+  return e;
+}
+
+TEST(PlanarTracker, TracksTheIndependentPlanarSampleWithMetricScale) {
+  SKINMAP_REQUIRE_SHARED_DATA(dir, "sessions/plane-natural-linear");
+  SessionBundle bundle = SessionBundle::open(dir, {}, Progress::none());
+  BundleCameraFrames frames(bundle);
+  PlanarTrackerOptions options;
+  options.marker_size_mm = bundle.session().marker->size_mm;
+  const PlanarTrackingResult result = track_planar(frames, camera_model(bundle.session()), options, Progress::none());
+  ASSERT_TRUE(result.metric);
+  const PoseErrors e = relative_image_pose_errors(result, *bundle.ground_truth(), camera_from_image(bundle.session()));
+  int anchored = 0;
+  for (const auto& f : result.frames) anchored += f.marker_anchored ? 1 : 0;
+  std::printf("[ measure ] planar sample: %d/%zu tracked, %d marker-anchored; image pose error vs first image: "
+              "mean %.3f mm max %.3f mm, mean %.3f deg max %.3f deg\n",
+              e.tracked, result.frames.size(), anchored, e.mean_mm, e.max_mm, e.mean_deg, e.max_deg);
+  EXPECT_EQ(e.tracked, static_cast<int>(result.frames.size()));
+  // Thesis 6.3.2 (in vivo, planar): 0.91 mm and 0.55 deg on average.
+  EXPECT_LT(e.mean_mm, 0.5);
+  EXPECT_LT(e.max_mm, 1.0);
+  EXPECT_LT(e.mean_deg, 0.5);
+  EXPECT_LT(e.max_deg, 1.0);
+}
+
+}  // namespace
+}  // namespace skinmap
+
+namespace skinmap {
+namespace {
+
+TEST(PlanarTracker, ThesisSchemeWithoutReanchoringAlsoTracks) {
+  SKINMAP_REQUIRE_SHARED_DATA(dir, "sessions/plane-natural-linear");
+  SessionBundle bundle = SessionBundle::open(dir, {}, Progress::none());
+  BundleCameraFrames frames(bundle);
+  PlanarTrackerOptions options;
+  options.marker_size_mm = bundle.session().marker->size_mm;
+  options.reanchor = false;  // the thesis' scheme: the marker only at the start
+  const PlanarTrackingResult result = track_planar(frames, camera_model(bundle.session()), options, Progress::none());
+  const PoseErrors e = relative_image_pose_errors(result, *bundle.ground_truth(), camera_from_image(bundle.session()));
+  std::printf("[ measure ] planar sample without re-anchoring: mean %.3f mm max %.3f mm, mean %.3f deg max %.3f deg\n",
+              e.mean_mm, e.max_mm, e.mean_deg, e.max_deg);
+  EXPECT_EQ(e.tracked, static_cast<int>(result.frames.size()));
+  EXPECT_LT(e.max_mm, 3.0);
+}
+
+TEST(PlanarTracker, WithoutAMarkerScaleIsArbitraryButEveryFrameIsTracked) {
+  SKINMAP_REQUIRE_SHARED_DATA(dir, "sessions/plane-natural-linear");
+  SessionBundle bundle = SessionBundle::open(dir, {}, Progress::none());
+  BundleCameraFrames frames(bundle);
+  PlanarTrackerOptions options;
+  options.marker_size_mm = 0.0;
+  const PlanarTrackingResult result = track_planar(frames, camera_model(bundle.session()), options, Progress::none());
+  EXPECT_FALSE(result.metric);
+  for (const auto& f : result.frames) EXPECT_TRUE(f.tracked);
+}
+
+}  // namespace
+}  // namespace skinmap

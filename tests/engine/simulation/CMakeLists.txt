@@ -1,0 +1,3 @@
+skinmap_test(skinmap_simulation_tests
+  SOURCES simulation_test.cc
+  LIBS skinmap_simulation ${OpenCV_LIBS})

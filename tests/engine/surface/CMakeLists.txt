@@ -1,0 +1,3 @@
+skinmap_test(skinmap_surface_tests
+  SOURCES surface_test.cc
+  LIBS skinmap_surface)

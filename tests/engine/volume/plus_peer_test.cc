@@ -1,0 +1,92 @@
+// The PLUS regression suite as our peer check: SpinePhantomFreehand reconstructed with
+// PLUS's four configs, compared with PLUS's reference volumes (../shared/data/plus).
+//
+// PLUS's own tolerance is a max abs difference of 2 (IGSIO VolRecComparisonThreshold).
+// kIgsioCompatible arithmetic reproduces IGSIO's rounding; kExact (our default) differs
+// systematically in MEAN modes (IGSIO rounds its running mean to uint8 after every
+// pixel and saturates its 16-bit buffer), so its bounds are looser and stated per case.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+
+#include "engine/volume/plus_config.h"
+#include "engine/volume/plus_frame_source.h"
+#include "engine/volume/reconstruct.h"
+#include "tests/support/shared_data.h"
+
+namespace skinmap {
+namespace {
+
+struct Agreement {
+  double within2 = 0.0;  // fraction of voxels with |ours - reference| <= 2
+  int max_diff = 0;
+  double origin_error = 0.0;
+  bool same_dims = false;
+};
+
+Agreement compare(const CompoundedVolume& ours, const Volume8& ref) {
+  Agreement a;
+  a.same_dims = ours.grid.dims == ref.dims;
+  for (int i = 0; i < 3; ++i) a.origin_error = std::max(a.origin_error, std::fabs(ours.grid.origin[i] - ref.offset[i]));
+  if (!a.same_dims) return a;
+  std::int64_t ok = 0;
+  for (std::size_t v = 0; v < ref.voxels.size(); ++v) {
+    const int d = std::abs(int(ours.voxels[v]) - int(ref.voxels[v]));
+    ok += d <= 2;
+    a.max_diff = std::max(a.max_diff, d);
+  }
+  a.within2 = double(ok) / double(ref.voxels.size());
+  return a;
+}
+
+CompoundedVolume run(const std::filesystem::path& plus, const std::string& config, Arithmetic arithmetic,
+                     int threads) {
+  PlusReconstructionConfig c = read_plus_config(plus / "configs" / config);
+  c.options.arithmetic = arithmetic;
+  c.options.threads = threads;
+  PlusFrameSource source(plus / "sequences/SpinePhantomFreehand.igs.mha", c.image_to_probe);
+  return reconstruct(source, c.options, c.grid, Progress::none()).compounded;
+}
+
+struct Case {
+  const char* config;
+  const char* reference;
+  double min_within2_igsio;  // what kIgsioCompatible achieves, with margin
+  double min_within2_exact;  // what kExact achieves, with margin
+};
+
+class PlusPeerCheck : public ::testing::TestWithParam<Case> {};
+
+TEST_P(PlusPeerCheck, MatchesReferenceVolume) {
+  SKINMAP_REQUIRE_SHARED_DATA(plus, "plus");
+  const Case& c = GetParam();
+  const Volume8 ref = read_volume_mha(plus / "reference_volumes" / c.reference);
+  for (Arithmetic arithmetic : {Arithmetic::kIgsioCompatible, Arithmetic::kExact}) {
+    const CompoundedVolume ours = run(plus, c.config, arithmetic, 2);
+    const Agreement a = compare(ours, ref);
+    std::printf("%-60s %-6s within2 %.5f max %3d origin err %.2e dims %s hit %lld saturated %lld\n", c.config,
+                arithmetic == Arithmetic::kExact ? "exact" : "igsio", a.within2, a.max_diff, a.origin_error,
+                a.same_dims ? "same" : "DIFFER", static_cast<long long>(ours.voxels_hit),
+                static_cast<long long>(ours.saturated_voxels));
+    EXPECT_TRUE(a.same_dims);
+    EXPECT_LT(a.origin_error, 1e-3);
+    EXPECT_GE(a.within2, arithmetic == Arithmetic::kExact ? c.min_within2_exact : c.min_within2_igsio);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Spine, PlusPeerCheck,
+    ::testing::Values(
+        Case{"PlusDeviceSet_VolumeReconstructionOnly_SonixRP_TRUS_D70mm_NN_LATE.xml",
+             "vtkVolumeReconstructorTestNNLATEvolumeRef.mha", 0.9999, 0.99},
+        Case{"PlusDeviceSet_VolumeReconstructionOnly_SonixRP_TRUS_D70mm_LN_MEAN.xml",
+             "vtkVolumeReconstructorTestLNMEANvolumeRef.mha", 0.998, 0.90},
+        Case{"PlusDeviceSet_VolumeReconstructionOnly_SpinePhantom_NN_MEAN.xml",
+             "vtkVolumeReconstructorTestNNMEANvolumeRef.mha", 0.99999, 0.81},
+        Case{"PlusDeviceSet_VolumeReconstructionOnly_SpinePhantom_LN_MAXI.xml",
+             "vtkVolumeReconstructorTestLNMAXIvolumeRef.mha", 0.99999, 0.99}));
+
+}  // namespace
+}  // namespace skinmap

@@ -1,0 +1,56 @@
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include "tests/support/temp_dir.h"
+#include "tests/tools/run_command.h"
+
+namespace skinmap {
+namespace {
+
+using testing::run_skinmap;
+
+TEST(SkinmapSimulate, HelpStatesMemory) {
+  const auto r = run_skinmap({"simulate", "--help"});
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_NE(r.out.find("Memory"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("--visit"), std::string::npos) << r.out;
+}
+
+TEST(SkinmapSimulate, WritesAValidSessionAndAPreview) {
+  testing::TempDir dir;
+  const auto r = run_skinmap({"simulate", "--out", (dir / "s").string(), "--frames", "3", "--length-mm", "6",
+                              "--surface", "cylinder", "--texture", "artificial", "--preview",
+                              (dir / "p.png").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("3 frames"), std::string::npos) << r.out;
+  EXPECT_TRUE(std::filesystem::exists(dir / "p.png"));
+  const auto v = run_skinmap({"validate", (dir / "s").string()});
+  EXPECT_EQ(v.exit_code, 0) << v.out;
+  const auto again = run_skinmap({"simulate", "--out", (dir / "s").string(), "--frames", "3", "--length-mm", "6"});
+  EXPECT_NE(again.exit_code, 0) << "an existing session is not overwritten without --overwrite";
+  EXPECT_FALSE(again.err.empty());
+}
+
+TEST(SkinmapSimulate, BadOptionsAreUsageErrors) {
+  testing::TempDir dir;
+  EXPECT_EQ(run_skinmap({"simulate"}).exit_code, 2);
+  const auto tone = run_skinmap({"simulate", "--out", (dir / "s").string(), "--tone", "7"});
+  EXPECT_EQ(tone.exit_code, 2);
+  EXPECT_NE(tone.err.find("texture.tone"), std::string::npos) << tone.err;
+  EXPECT_EQ(run_skinmap({"simulate", "--out", (dir / "s").string(), "--surface", "sphere"}).exit_code, 2);
+  EXPECT_EQ(run_skinmap({"simulate", "--out", (dir / "s").string(), "--texture", "/no/such.png"}).exit_code, 2);
+}
+
+TEST(SkinmapSimulate, JsonModePrintsAResult) {
+  testing::TempDir dir;
+  const auto r = run_skinmap({"--json", "simulate", "--out", (dir / "s").string(), "--frames", "2", "--length-mm", "5"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string last = r.out.substr(r.out.rfind('{'));
+  const auto j = nlohmann::json::parse(last);
+  EXPECT_EQ(j["type"], "result");
+  EXPECT_EQ(j["frames"], 2);
+}
+
+}  // namespace
+}  // namespace skinmap

@@ -1,0 +1,88 @@
+// skinmap reconstruct BUNDLE --out DIR [--method auto|planar|slam]: probe poses for
+// every frame, and the spec's outputs.
+#include <CLI/CLI.hpp>
+
+#include <algorithm>
+#include <cstdio>
+#include <thread>
+
+#include "engine/core/error.h"
+#include "engine/pipelines/reconstruction.h"
+#include "tools/skinmap/command.h"
+#include "tools/skinmap/terminal_progress.h"
+
+namespace skinmap::cli {
+namespace {
+
+struct ReconstructCommandOptions {
+  std::string bundle;
+  std::string out;
+  std::string method = "auto";
+  std::string fusion = "off";
+  std::string grey = "Y";
+  int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  SessionReconstructionOptions reconstruction;
+};
+
+int run_reconstruct(ReconstructCommandOptions& options, const GlobalOptions& global) {
+  TerminalProgress sink(choose_progress_style(global.json, global.quiet));
+  CancelToken cancel;
+  Progress progress(&sink, &cancel);
+  if (options.fusion == "on") {
+    throw Error(ErrorKind::kInvalidArgument, "reconstruct", "--fusion on",
+                "Bayesian pose fusion is not in this build yet (issue 6); use --fusion off");
+  }
+  options.reconstruction.method = options.method == "planar" ? ReconstructionMethod::kPlanar
+                                  : options.method == "slam" ? ReconstructionMethod::kSlam
+                                                             : ReconstructionMethod::kAuto;
+  options.reconstruction.planar.features.grey = *grey_channel_from_string(options.grey);
+  options.reconstruction.volume.threads = options.threads;
+  SessionBundle bundle = SessionBundle::open(options.bundle, {}, progress);
+  const ReconstructionSummary summary = reconstruct_session(bundle, options.reconstruction, options.out, progress);
+  if (global.json) {
+    print_json_line({{"type", "result"}, {"command", "reconstruct"}, {"out", options.out}, {"method", summary.method},
+                     {"frames", summary.frames}, {"tracked", summary.tracked},
+                     {"scale", summary.metric ? "metric" : "arbitrary"}});
+  } else {
+    std::printf("%s: %zu of %zu frames tracked (%s method, %s scale); wrote poses.json, report.json, volume.mha\n",
+                options.out.c_str(), summary.tracked, summary.frames, summary.method.c_str(),
+                summary.metric ? "metric" : "arbitrary");
+  }
+  return summary.tracked > 0 ? kExitOk : kExitFailure;
+}
+
+}  // namespace
+
+CommandRunner add_reconstruct_command(CLI::App& app, const GlobalOptions& global) {
+  auto options = std::make_shared<ReconstructCommandOptions>();
+  CLI::App* cmd = app.add_subcommand("reconstruct", "Probe poses for every frame of a session, and the outputs");
+  cmd->footer(
+      "Writes DIR/poses.json (one entry per input frame; tracked: false where a frame could not be\n"
+      "localised) and DIR/report.json (per-frame matches, inliers, errors, stage times).\n"
+      "auto uses planar tracking until skin SLAM lands. The scale is metric when the session has a\n"
+      "marker block and the marker is found, arbitrary otherwise.");
+  cmd->add_option("BUNDLE", options->bundle, "Session folder, or a .tar, .tar.gz or .zip of one")->required();
+  cmd->add_option("--out", options->out, "Output folder")->required();
+  cmd->add_option("--method", options->method, "auto, planar or slam")
+      ->check(CLI::IsMember({"auto", "planar", "slam"}))
+      ->capture_default_str();
+  cmd->add_option("--fusion", options->fusion, "Bayesian pose fusion: on or off")
+      ->check(CLI::IsMember({"on", "off"}))
+      ->capture_default_str();
+  cmd->add_option("--grey", options->grey, "Grey channel for features: Y I Q R G B H S V")
+      ->check([](const std::string& v) { return grey_channel_from_string(v) ? "" : "unknown channel " + v; })
+      ->capture_default_str();
+  cmd->add_option("--clahe-clip", options->reconstruction.planar.features.clahe.clip_limit, "CLAHE clip limit")
+      ->capture_default_str();
+  cmd->add_option("--min-inliers", options->reconstruction.planar.min_inliers,
+                  "Fewest homography inliers for a tracked frame")
+      ->capture_default_str();
+  cmd->add_option("--threads", options->threads, "Compounding threads (the volume does not depend on it)")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
+  cmd->add_flag("!--no-reanchor", options->reconstruction.planar.reanchor,
+                "Use the marker only where tracking starts (the thesis' scheme)");
+  return [options, &global] { return run_reconstruct(*options, global); };
+}
+
+}  // namespace skinmap::cli
