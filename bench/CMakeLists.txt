@@ -22,6 +22,7 @@ skinmap_bench(bench_simulate SOURCES simulate_bench.cc LIBS skinmap_simulation)
 
 skinmap_bench(bench_homography SOURCES homography_bench.cc LIBS skinmap_estimators ${OpenCV_LIBS})
 skinmap_bench(bench_frontend SOURCES frontend_bench.cc LIBS skinmap_planar)
+skinmap_bench(bench_planar SOURCES planar_bench.cc LIBS skinmap_planar skinmap_simulation)
 
 # `bench_all` builds every benchmark (bench/run.sh).
 get_property(skinmap_bench_targets DIRECTORY PROPERTY BUILDSYSTEM_TARGETS)

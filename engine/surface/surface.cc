@@ -25,6 +25,8 @@
 #include <vtkXMLPolyDataReader.h>
 #include <vtkXMLPolyDataWriter.h>
 
+#include <Eigen/LU>
+
 #include "engine/core/error.h"
 
 namespace skinmap {

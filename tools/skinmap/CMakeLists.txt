@@ -1,2 +1,2 @@
 add_executable(skinmap main.cc terminal_progress.cc validate_command.cc simulate_command.cc calibrate_command.cc compound_command.cc reconstruct_command.cc features_command.cc)
-target_link_libraries(skinmap PRIVATE skinmap_io skinmap_simulation skinmap_calibration skinmap_pipelines skinmap_volume CLI11::CLI11 skinmap_warnings)
+target_link_libraries(skinmap PRIVATE skinmap_io skinmap_simulation skinmap_calibration skinmap_pipelines skinmap_volume skinmap_surface CLI11::CLI11 skinmap_warnings)

@@ -9,6 +9,7 @@
 #include "engine/core/error.h"
 #include "engine/io/poses_file.h"
 #include "engine/io/session_bundle.h"
+#include "engine/surface/surface.h"
 #include "engine/volume/plus_config.h"
 #include "engine/volume/plus_frame_source.h"
 #include "engine/volume/reconstruct.h"
@@ -29,7 +30,16 @@ struct CompoundOptions {
   int threads = 1;
   bool igsio = false;
   std::uint64_t max_memory_mb = 0;
+  std::string vti, surface_stl, surface_vtp, seed_mm;
+  double threshold = -1.0, smooth_mm = 0.0;
 };
+
+// "X,Y,Z" in mm; false when malformed.
+bool parse_point(const std::string& text, Eigen::Vector3d& point) {
+  char tail = 0;
+  return std::sscanf(text.c_str(), "%lf,%lf,%lf%c", &point.x(), &point.y(), &point.z(), &tail) == 3 &&
+         point.allFinite();
+}
 
 int run_compound(const CompoundOptions& o, const GlobalOptions& global) {
   const bool from_session = !o.session.empty();
@@ -39,6 +49,16 @@ int run_compound(const CompoundOptions& o, const GlobalOptions& global) {
   }
   if ((from_session && o.poses.empty()) || (!from_session && o.plus_config.empty())) {
     std::fprintf(stderr, "skinmap compound: %s\n", from_session ? "--session needs --poses" : "--plus needs --plus-config");
+    return kExitUsage;
+  }
+  const bool want_surface = !o.surface_stl.empty() || !o.surface_vtp.empty();
+  Eigen::Vector3d seed = Eigen::Vector3d::Zero();
+  if (want_surface && o.threshold < 0) {
+    std::fprintf(stderr, "skinmap compound: --surface-stl/--surface-vtp need --threshold\n");
+    return kExitUsage;
+  }
+  if (!o.seed_mm.empty() && !parse_point(o.seed_mm, seed)) {
+    std::fprintf(stderr, "skinmap compound: --seed-mm must be X,Y,Z in mm, got '%s'\n", o.seed_mm.c_str());
     return kExitUsage;
   }
   TerminalProgress sink(choose_progress_style(global.json, global.quiet));
@@ -93,6 +113,18 @@ int run_compound(const CompoundOptions& o, const GlobalOptions& global) {
   const CompoundedVolume& c = result.compounded;
   write_volume(o.out, make_volume8(c.grid, c.voxels));
   if (!o.nrrd.empty()) write_volume_nrrd(o.nrrd, make_volume8(c.grid, c.voxels));
+  if (!o.vti.empty()) write_volume_vti(o.vti, make_volume8(c.grid, c.voxels));
+  SurfaceMeasures measures;
+  if (want_surface) {
+    SegmentationOptions so;
+    so.threshold = o.threshold;
+    so.smoothing_sigma_mm = o.smooth_mm;
+    if (!o.seed_mm.empty()) so.seed_mm = seed;
+    const Surface surface = extract_surface(segment(make_volume8(c.grid, c.voxels), so));
+    if (!o.surface_stl.empty()) surface.write_stl(o.surface_stl);
+    if (!o.surface_vtp.empty()) surface.write_vtp(o.surface_vtp);
+    measures = surface.measure();
+  }
   if (!o.coverage.empty()) {
     std::vector<std::uint8_t> cov(c.weight.size());
     for (std::size_t i = 0; i < cov.size(); ++i)
@@ -112,13 +144,18 @@ int run_compound(const CompoundOptions& o, const GlobalOptions& global) {
                      {"voxels_hit", c.voxels_hit},
                      {"holes_filled", result.holes.filled},
                      {"saturated_voxels", c.saturated_voxels},
-                     {"accumulator_bytes", result.accumulator_bytes}});
+                     {"accumulator_bytes", result.accumulator_bytes},
+                     {"surface_volume_ml", want_surface ? nlohmann::json(measures.volume_ml) : nlohmann::json()},
+                     {"surface_area_mm2", want_surface ? nlohmann::json(measures.area_mm2) : nlohmann::json()}});
   } else {
     std::printf("%s: %dx%dx%d voxels at %.3g mm, origin (%.4f, %.4f, %.4f); %d frames (%d without pose); "
                 "%.1f%% of voxels hit or filled (%lld filled)\n",
                 o.out.c_str(), c.grid.dims[0], c.grid.dims[1], c.grid.dims[2], c.grid.spacing.x(), c.grid.origin.x(),
                 c.grid.origin.y(), c.grid.origin.z(), result.frames_used, result.frames_skipped,
                 100.0 * filled_fraction, static_cast<long long>(result.holes.filled));
+    if (want_surface)
+      std::printf("surface: %.4f ml, %.1f mm2, %lld triangles\n", measures.volume_ml, measures.area_mm2,
+                  static_cast<long long>(measures.triangles));
   }
   return kExitOk;
 }
@@ -153,6 +190,12 @@ CommandRunner add_compound_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_flag("--igsio-arithmetic", o->igsio,
                 "Reproduce IGSIO's rounding and 16-bit accumulator (for comparing with PLUS reference volumes)");
   cmd->add_option("--max-memory-mb", o->max_memory_mb, "Fail rather than use more accumulator memory (default 2048)");
+  cmd->add_option("--vti", o->vti, "Also write the volume as VTK image data (.vti)");
+  cmd->add_option("--surface-stl", o->surface_stl, "Segment (--threshold, --seed-mm) and write the surface as STL");
+  cmd->add_option("--surface-vtp", o->surface_vtp, "Segment and write the surface as VTK PolyData (.vtp)");
+  cmd->add_option("--threshold", o->threshold, "Segmentation: grey level of the structure's boundary (0-255)");
+  cmd->add_option("--seed-mm", o->seed_mm, "Segmentation: X,Y,Z (mm, volume frame) inside the structure to grow from");
+  cmd->add_option("--smooth-mm", o->smooth_mm, "Segmentation: Gaussian sigma in mm before thresholding (default 0)");
   return [o, &global] { return run_compound(*o, global); };
 }
 

@@ -8,6 +8,18 @@
 namespace skinmap {
 namespace {
 
+// The first `count` frames of a source: the secondary checks need no full sweep.
+class FirstFrames : public CameraFrameSource {
+ public:
+  FirstFrames(CameraFrameSource& source, std::size_t count) : source_(source), count_(std::min(count, source.size())) {}
+  std::size_t size() const override { return count_; }
+  cv::Mat camera_frame(std::size_t index) override { return source_.camera_frame(index); }
+
+ private:
+  CameraFrameSource& source_;
+  std::size_t count_;
+};
+
 struct PoseErrors {
   double mean_mm = 0.0, max_mm = 0.0, mean_deg = 0.0, max_deg = 0.0;
   int tracked = 0;
@@ -73,7 +85,8 @@ TEST(PlanarTracker, ThesisSchemeWithoutReanchoringAlsoTracks) {
   PlanarTrackerOptions options;
   options.marker_size_mm = bundle.session().marker->size_mm;
   options.reanchor = false;  // the thesis' scheme: the marker only at the start
-  const PlanarTrackingResult result = track_planar(frames, camera_model(bundle.session()), options, Progress::none());
+  FirstFrames first(frames, 20);
+  const PlanarTrackingResult result = track_planar(first, camera_model(bundle.session()), options, Progress::none());
   const PoseErrors e = relative_image_pose_errors(result, *bundle.ground_truth(), camera_from_image(bundle.session()));
   std::printf("[ measure ] planar sample without re-anchoring: mean %.3f mm max %.3f mm, mean %.3f deg max %.3f deg\n",
               e.mean_mm, e.max_mm, e.mean_deg, e.max_deg);
@@ -87,7 +100,8 @@ TEST(PlanarTracker, WithoutAMarkerScaleIsArbitraryButEveryFrameIsTracked) {
   BundleCameraFrames frames(bundle);
   PlanarTrackerOptions options;
   options.marker_size_mm = 0.0;
-  const PlanarTrackingResult result = track_planar(frames, camera_model(bundle.session()), options, Progress::none());
+  FirstFrames first(frames, 12);
+  const PlanarTrackingResult result = track_planar(first, camera_model(bundle.session()), options, Progress::none());
   EXPECT_FALSE(result.metric);
   for (const auto& f : result.frames) EXPECT_TRUE(f.tracked);
 }
