@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Command 1 of the README: installs what is missing, builds, and runs the main job on
 # embedded defaults. Until the server exists (issue 8) the main job is the demo
-# session: simulated with the embedded defaults, then checked against the session
-# format. Reconstruction joins it once `skinmap reconstruct` exists (issues 4-5).
+# session: simulated with the embedded defaults, checked against the session format,
+# and reconstructed (planar tracking, compounding) into demo/reconstruction.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${SKINMAP_BUILD_DIR:-$root/build}
@@ -16,4 +16,6 @@ rm -rf "$demo/session"
 mkdir -p "$demo"
 "$skinmap" simulate --out "$demo/session" --seed 1 --preview "$demo/preview.png"
 "$skinmap" validate "$demo/session"
+"$skinmap" reconstruct "$demo/session" --out "$demo/reconstruction" --method planar
 echo "demo session: $demo/session (contact sheet: $demo/preview.png)"
+echo "reconstruction: $demo/reconstruction (poses.json, report.json, volume.mha)"

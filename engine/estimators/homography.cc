@@ -110,4 +110,43 @@ Rigid3 camera_from_plane_homography(const Eigen::Matrix3d& image_from_plane, con
   return Rigid3::from_rotation_matrix(nearest_rotation(R), M.col(2));
 }
 
+std::optional<Eigen::Vector3d> plane_normal_from_homography(const Eigen::Matrix3d& second_from_first,
+                                                           const Eigen::Matrix3d& K,
+                                                           const std::vector<Eigen::Vector2d>& first_points,
+                                                           const std::vector<Eigen::Vector2d>& second_points,
+                                                           const Eigen::Vector3d& prior) {
+  cv::Mat H, camera;
+  cv::eigen2cv(second_from_first, H);
+  cv::eigen2cv(K, camera);
+  std::vector<cv::Mat> rotations, translations, normals;
+  const int solutions = cv::decomposeHomographyMat(H, camera, rotations, translations, normals);
+  if (solutions == 0) return std::nullopt;
+  // Visibility filtering works on normalised image coordinates.
+  const Eigen::Matrix3d K_inverse = K.inverse();
+  std::vector<cv::Point2f> before, after;
+  for (std::size_t i = 0; i < first_points.size() && i < second_points.size(); ++i) {
+    const Eigen::Vector2d a = (K_inverse * first_points[i].homogeneous()).hnormalized();
+    const Eigen::Vector2d b = (K_inverse * second_points[i].homogeneous()).hnormalized();
+    before.emplace_back(static_cast<float>(a.x()), static_cast<float>(a.y()));
+    after.emplace_back(static_cast<float>(b.x()), static_cast<float>(b.y()));
+  }
+  std::vector<int> possible;
+  cv::filterHomographyDecompByVisibleRefpoints(rotations, normals, before, after, possible);
+  std::optional<Eigen::Vector3d> best;
+  const Eigen::Vector3d reference = prior.normalized();
+  for (int index : possible) {
+    Eigen::Vector3d n;
+    cv::cv2eigen(normals[static_cast<std::size_t>(index)], n);
+    if (n.z() < 0.0) n = -n;  // away from the camera, into the body
+    const Eigen::Vector3d t = [&] {
+      Eigen::Vector3d v;
+      cv::cv2eigen(translations[static_cast<std::size_t>(index)], v);
+      return v;
+    }();
+    if (t.norm() < 1e-3) return std::nullopt;  // no parallax: the normal is undetermined
+    if (!best || n.normalized().dot(reference) > best->dot(reference)) best = n.normalized();
+  }
+  return best;
+}
+
 }  // namespace skinmap

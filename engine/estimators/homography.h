@@ -36,4 +36,15 @@ Eigen::Vector2d apply_homography(const Eigen::Matrix3d& H, const Eigen::Vector2d
 // nearest proper rotation (SVD), the plane in front of the camera (t_z > 0).
 Rigid3 camera_from_plane_homography(const Eigen::Matrix3d& image_from_plane, const Eigen::Matrix3d& K);
 
+// The normal (unit, pointing away from the first camera) of the plane that induces the
+// homography `second_from_first` between two views of camera matrix K. Of the
+// decompositions that keep the points seen in both views in front of both cameras,
+// the one whose normal is closest to `prior` (a rough normal, e.g. from a marker).
+// Nothing when the motion is too small to tell the plane's orientation.
+std::optional<Eigen::Vector3d> plane_normal_from_homography(const Eigen::Matrix3d& second_from_first,
+                                                           const Eigen::Matrix3d& K,
+                                                           const std::vector<Eigen::Vector2d>& first_points,
+                                                           const std::vector<Eigen::Vector2d>& second_points,
+                                                           const Eigen::Vector3d& prior);
+
 }  // namespace skinmap

@@ -58,6 +58,38 @@ Eigen::Matrix3d homography_from_marker(const ScaleMarkerDetection& marker, const
   return fit_homography(src, dst);
 }
 
+// The world-to-image homography at the anchor from the marker's position, scale and
+// in-plane direction and the plane normal from feature motion. A 3 mm square tilts
+// poorly: 1.5 px of corner error (gel refraction, blur) is several degrees, and a
+// wrong plane tilt turns into millimetres of error along the sweep. Hundreds of
+// feature correspondences between two views with parallax fix the normal well.
+Eigen::Matrix3d homography_from_marker_and_normal(const ScaleMarkerDetection& marker, const CameraModel& camera,
+                                                  double side, const Eigen::Vector3d& normal) {
+  const Eigen::Matrix3d K_inverse = camera.K().inverse();
+  std::array<Eigen::Vector3d, 4> rays;
+  for (int k = 0; k < 4; ++k) {
+    const Eigen::Vector2d ideal = camera.undistort_pixels({marker.corners[static_cast<std::size_t>(k)]}).front();
+    rays[static_cast<std::size_t>(k)] = K_inverse * ideal.homogeneous();
+  }
+  // Corners on the plane n.X = 1, then scaled so the square has its true side.
+  std::array<Eigen::Vector3d, 4> corners;
+  for (int k = 0; k < 4; ++k) corners[static_cast<std::size_t>(k)] = rays[static_cast<std::size_t>(k)] / normal.dot(rays[static_cast<std::size_t>(k)]);
+  double mean_side = 0.0;
+  for (int k = 0; k < 4; ++k) mean_side += (corners[static_cast<std::size_t>(k)] - corners[static_cast<std::size_t>((k + 1) % 4)]).norm() / 4.0;
+  for (auto& c : corners) c *= side / mean_side;
+  const Eigen::Vector3d origin = (corners[0] + corners[1] + corners[2] + corners[3]) / 4.0;
+  // X along the mean of the two sides running from corner 0 to 1 and 3 to 2 (the
+  // detector's first side), in the plane.
+  Eigen::Vector3d x = (corners[1] - corners[0]) + (corners[2] - corners[3]);
+  x = (x - x.dot(normal) * normal).normalized();
+  const Eigen::Vector3d y = normal.cross(x);
+  Eigen::Matrix3d plane;
+  plane.col(0) = x;
+  plane.col(1) = y;
+  plane.col(2) = origin;
+  return camera.K() * plane;
+}
+
 // Without a marker the first frame defines the world: the plane one unit in front of
 // the camera, axes along the image's (arbitrary scale).
 Eigen::Matrix3d unit_plane_homography(const Eigen::Matrix3d& K) {
@@ -70,6 +102,174 @@ Rigid3 world_from_camera_of(const Eigen::Matrix3d& image_from_world, const Eigen
   // Z of the marker frame points into the body, away from the camera: the plane's
   // normal as homography decomposition gives it.
   return camera_from_plane_homography(image_from_world, K).inverse();
+}
+
+// A detection that disagrees with the tracked prediction by more than this is taken
+// as a misdetection (a hair across the ink, the marker half out of view) and not used.
+constexpr double kMaxMarkerDisagreementPx = 4.0;
+
+// Largest distance between the detected corners (undistorted) and the corners the
+// chained homography predicts, in the best of the four corner orders.
+double marker_disagreement_px(const ScaleMarkerDetection& marker, const CameraModel& camera, double side,
+                              const Eigen::Matrix3d& predicted) {
+  const auto world = marker_world_corners(side);
+  double best = 1e18;
+  for (int shift = 0; shift < 4; ++shift) {
+    double worst = 0.0;
+    for (int k = 0; k < 4; ++k) {
+      const Eigen::Vector2d detected =
+          camera.undistort_pixels({marker.corners[static_cast<std::size_t>((k + shift) % 4)]}).front();
+      worst = std::max(worst, (apply_homography(predicted, world[static_cast<std::size_t>(k)]) - detected).norm());
+    }
+    best = std::min(best, worst);
+  }
+  return best;
+}
+
+struct ChainInputs {
+  const std::vector<FrameFeatures>& features;
+  const std::vector<std::optional<ScaleMarkerDetection>>& markers;
+  const CameraModel& camera;
+  const PlanarTrackerOptions& options;
+  bool metric;
+};
+
+struct ChainResult {
+  std::vector<std::optional<Eigen::Matrix3d>> image_from_world;
+  std::vector<PlanarFrameResult> frames;
+};
+
+// Links frame i to the tracked frame `reference`: the frame-to-frame homography, then
+// re-anchoring to the marker when it is visible. Returns whether i is now tracked.
+bool link_frame(const ChainInputs& in, std::size_t i, std::size_t reference, ChainResult& chain, double& seconds) {
+  const PlanarTrackerOptions& options = in.options;
+  PlanarFrameResult& out = chain.frames[i];
+  const auto start = Clock::now();
+  const auto matches =
+      match_descriptors(in.features[reference].descriptors, in.features[i].descriptors, options.matching);
+  std::vector<Eigen::Vector2d> src, dst;
+  for (const cv::DMatch& m : matches) {
+    src.push_back(in.features[reference].undistorted[static_cast<std::size_t>(m.queryIdx)]);
+    dst.push_back(in.features[i].undistorted[static_cast<std::size_t>(m.trainIdx)]);
+  }
+  const auto estimate = estimate_homography(src, dst, options.homography);
+  seconds += seconds_since(start);
+  std::optional<Eigen::Matrix3d> chained;
+  if (estimate && estimate->inlier_count >= options.min_inliers) {
+    chained = estimate->H * *chain.image_from_world[reference];
+    out.matches = static_cast<int>(matches.size());
+    out.inliers = estimate->inlier_count;
+    out.rms_transfer_px = estimate->rms_transfer_px;
+  } else if (out.matches == 0) {
+    // Keep the best failed attempt's figures for the report.
+    out.matches = static_cast<int>(matches.size());
+    out.inliers = estimate ? estimate->inlier_count : 0;
+  }
+  const auto& marker = in.markers[i];
+  if (in.metric && marker && !chained) {
+    chain.image_from_world[i] = homography_from_marker(*marker, in.camera, options.marker_size_mm, std::nullopt);
+    out.marker_anchored = true;
+  } else if (in.metric && marker && options.reanchor &&
+             marker_disagreement_px(*marker, in.camera, options.marker_size_mm, *chained) <= kMaxMarkerDisagreementPx) {
+    // Four corners of a 3 mm square pin position and scale well but tilt poorly, so
+    // the marker is fitted together with the chained feature correspondences, which
+    // span the image and fix the perspective.
+    const Eigen::Matrix3d world_from_reference = chain.image_from_world[reference]->inverse();
+    std::vector<Eigen::Vector2d> world_points, image_points;
+    for (std::size_t m = 0; m < src.size(); ++m) {
+      if (!estimate->inliers[m]) continue;
+      world_points.push_back(apply_homography(world_from_reference, src[m]));
+      image_points.push_back(dst[m]);
+    }
+    const Eigen::Matrix3d marker_only = homography_from_marker(*marker, in.camera, options.marker_size_mm, chained);
+    // The corners weigh as a tenth of the features: enough to stop drift, not enough
+    // for their pixel noise to tilt the plane.
+    const std::size_t weight = std::max<std::size_t>(1, world_points.size() / 40);
+    for (std::size_t w = 0; w < weight; ++w) {
+      for (const Eigen::Vector2d& c : marker_world_corners(options.marker_size_mm)) {
+        world_points.push_back(c);
+        image_points.push_back(apply_homography(marker_only, c));
+      }
+    }
+    chain.image_from_world[i] = fit_homography(world_points, image_points);
+    out.marker_anchored = true;
+  } else if (chained) {
+    chain.image_from_world[i] = chained;
+  }
+  return chain.image_from_world[i].has_value();
+}
+
+// Chains outwards from the anchor, forwards then backwards; `reference` is the last
+// tracked frame in the current direction, so a lost frame does not break the chain.
+// Frames still lost are then linked to their nearest tracked neighbours, in either
+// direction, until nothing changes: a sweep that starts with a jump too large to match
+// is recovered from the frames after it.
+ChainResult chain_from_anchor(const ChainInputs& in, std::size_t anchor, const Eigen::Matrix3d& anchor_homography,
+                              double& seconds) {
+  const std::size_t n = in.features.size();
+  constexpr std::size_t kRecoveryWindow = 8;
+  ChainResult chain;
+  chain.image_from_world.resize(n);
+  chain.frames.resize(n);
+  chain.image_from_world[anchor] = anchor_homography;
+  std::size_t reference = anchor;
+  for (std::size_t i = anchor + 1; i < n; ++i) {
+    if (link_frame(in, i, reference, chain, seconds)) reference = i;
+  }
+  reference = anchor;
+  for (std::size_t i = anchor; i-- > 0;) {
+    if (link_frame(in, i, reference, chain, seconds)) reference = i;
+  }
+  for (bool changed = true; changed;) {
+    changed = false;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (chain.image_from_world[i]) continue;
+      for (std::size_t d = 1; d <= kRecoveryWindow && !chain.image_from_world[i]; ++d) {
+        for (const std::size_t j : {i + d, i - d}) {
+          if (j >= n || !chain.image_from_world[j] || j == i) continue;  // i - d wraps past 0 to a huge index
+          if (link_frame(in, i, j, chain, seconds)) {
+            changed = true;
+            break;
+          }
+        }
+      }
+    }
+  }
+  return chain;
+}
+
+// The skin plane's normal in the anchor camera, from the chained image-to-image
+// homography to the nearest tracked frame that moved enough for the tilt to show
+// (median shift of a grid of image points >= 25 px).
+std::optional<Eigen::Vector3d> normal_from_chain(const ChainResult& chain, std::size_t anchor, const Eigen::Matrix3d& K,
+                                                 const CameraModel& camera, const Eigen::Vector3d& prior) {
+  constexpr double kMinMedianShiftPx = 25.0;
+  constexpr double kMaxMedianShiftPx = 300.0;
+  const std::size_t n = chain.image_from_world.size();
+  std::vector<Eigen::Vector2d> grid;
+  for (int y = 1; y < 8; ++y)
+    for (int x = 1; x < 10; ++x) grid.emplace_back(camera.width() * x / 10.0, camera.height() * y / 8.0);
+  for (std::size_t d = 1; d < n; ++d) {
+    for (const std::size_t j : {anchor + d, anchor - d}) {
+      if (j >= n || !chain.image_from_world[j]) continue;
+      const Eigen::Matrix3d H = *chain.image_from_world[j] * chain.image_from_world[anchor]->inverse();
+      std::vector<Eigen::Vector2d> a, b;
+      std::vector<double> shifts;
+      for (const Eigen::Vector2d& p : grid) {
+        const Eigen::Vector2d q = apply_homography(H, p);
+        if (!camera.in_image(q)) continue;
+        a.push_back(p);
+        b.push_back(q);
+        shifts.push_back((q - p).norm());
+      }
+      if (shifts.size() < 20) continue;
+      std::nth_element(shifts.begin(), shifts.begin() + static_cast<std::ptrdiff_t>(shifts.size() / 2), shifts.end());
+      const double median = shifts[shifts.size() / 2];
+      if (median < kMinMedianShiftPx || median > kMaxMedianShiftPx) continue;
+      if (auto normal = plane_normal_from_homography(H, K, a, b, prior)) return normal;
+    }
+  }
+  return std::nullopt;
 }
 
 }  // namespace
@@ -129,72 +329,29 @@ PlanarTrackingResult track_planar(CameraFrameSource& frames, const CameraModel& 
       break;
     }
   }
-  std::vector<std::optional<Eigen::Matrix3d>> image_from_world(n);
-  image_from_world[anchor] = anchor_homography;
-  result.frames[anchor].marker_anchored = result.metric;
-
-  // Pass 2: chain outwards from the anchor, forwards then backwards. `reference` is the
-  // last tracked frame in the current direction, so a lost frame does not break the chain.
-  progress.begin("track", static_cast<std::int64_t>(n - 1));
-  const auto track_frame = [&](std::size_t i, std::size_t& reference) {
-    progress.check_cancelled();
-    PlanarFrameResult& out = result.frames[i];
-    const auto start = Clock::now();
-    const auto matches = match_descriptors(features[reference].descriptors, features[i].descriptors, options.matching);
-    std::vector<Eigen::Vector2d> src, dst;
-    for (const cv::DMatch& m : matches) {
-      src.push_back(features[reference].undistorted[static_cast<std::size_t>(m.queryIdx)]);
-      dst.push_back(features[i].undistorted[static_cast<std::size_t>(m.trainIdx)]);
+  ChainInputs inputs{features, markers, camera, options, result.metric};
+  progress.begin("track", 0);
+  ChainResult chain = chain_from_anchor(inputs, anchor, anchor_homography, result.matching_seconds);
+  // The marker fixes position, scale and in-plane direction; its tilt is refined from
+  // the plane-induced homography between the anchor and a frame with parallax, and the
+  // chain is rebuilt from the refined anchor (image-to-image homographies do not depend
+  // on the anchor, so the second pass only recomposes and re-anchors).
+  if (result.metric) {
+    const Eigen::Vector3d rough_normal = camera_from_plane_homography(anchor_homography, K).rotation_matrix().col(2);
+    if (const auto normal = normal_from_chain(chain, anchor, K, camera, rough_normal)) {
+      anchor_homography = homography_from_marker_and_normal(*markers[anchor], camera, options.marker_size_mm, *normal);
+      result.plane_from_features = true;
+      chain = chain_from_anchor(inputs, anchor, anchor_homography, result.matching_seconds);
     }
-    out.matches = static_cast<int>(matches.size());
-    const auto estimate = estimate_homography(src, dst, options.homography);
-    result.matching_seconds += seconds_since(start);
-    std::optional<Eigen::Matrix3d> chained;
-    if (estimate) {
-      out.inliers = estimate->inlier_count;
-      out.rms_transfer_px = estimate->rms_transfer_px;
-      if (estimate->inlier_count >= options.min_inliers) chained = estimate->H * *image_from_world[reference];
-    }
-    if (result.metric && markers[i] && !chained) {
-      image_from_world[i] = homography_from_marker(*markers[i], camera, options.marker_size_mm, std::nullopt);
-      out.marker_anchored = true;
-    } else if (result.metric && markers[i] && options.reanchor) {
-      // Four corners of a 3 mm square pin position and scale well but tilt poorly, so
-      // the marker is fitted together with the chained feature correspondences, which
-      // span the image and fix the perspective.
-      const Eigen::Matrix3d reference_from_world_inverse = image_from_world[reference]->inverse();
-      std::vector<Eigen::Vector2d> world_points, image_points;
-      for (std::size_t m = 0; m < src.size(); ++m) {
-        if (!estimate->inliers[m]) continue;
-        world_points.push_back(apply_homography(reference_from_world_inverse, src[m]));
-        image_points.push_back(dst[m]);
-      }
-      const Eigen::Matrix3d marker_only =
-          homography_from_marker(*markers[i], camera, options.marker_size_mm, chained);
-      const auto corners = marker_world_corners(options.marker_size_mm);
-      const std::size_t weight = std::max<std::size_t>(1, world_points.size() / 8);
-      for (std::size_t w = 0; w < weight; ++w) {
-        for (const Eigen::Vector2d& c : corners) {
-          world_points.push_back(c);
-          image_points.push_back(apply_homography(marker_only, c));
-        }
-      }
-      image_from_world[i] = fit_homography(world_points, image_points);
-      out.marker_anchored = true;
-    } else if (chained) {
-      image_from_world[i] = chained;
-    }
-    if (image_from_world[i]) {
-      reference = i;
-      out.tracked = true;
-    }
-    progress.advance();
-  };
-  std::size_t reference = anchor;
-  for (std::size_t i = anchor + 1; i < n; ++i) track_frame(i, reference);
-  reference = anchor;
-  for (std::size_t i = anchor; i-- > 0;) track_frame(i, reference);
+  }
   progress.end();
+  for (std::size_t i = 0; i < n; ++i) {
+    PlanarFrameResult& out = result.frames[i];
+    out = chain.frames[i];
+    out.tracked = chain.image_from_world[i].has_value();
+  }
+  result.frames[anchor].marker_anchored = result.metric;
+  std::vector<std::optional<Eigen::Matrix3d>>& image_from_world = chain.image_from_world;
   result.frames[anchor].tracked = true;
   for (std::size_t i = 0; i < n; ++i) {
     if (result.frames[i].tracked) result.frames[i].world_from_camera = world_from_camera_of(*image_from_world[i], K);

@@ -51,6 +51,8 @@ struct PlanarFrameResult {
 struct PlanarTrackingResult {
   std::vector<PlanarFrameResult> frames;
   bool metric = false;  // the marker fixed the world frame and its scale
+  // The anchor's plane tilt came from feature motion (else from the marker alone).
+  bool plane_from_features = false;
   double feature_seconds = 0.0;
   double matching_seconds = 0.0;
   double marker_seconds = 0.0;
