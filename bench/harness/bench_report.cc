@@ -134,7 +134,11 @@ void write_results_table(const fs::path& results_dir) {
     if (entry.path().extension() != ".json") continue;
     try {
       std::ifstream in(entry.path());
-      reports.push_back(nlohmann::json::parse(in));
+      nlohmann::json report = nlohmann::json::parse(in);
+      // Other tools' results (the feature study) live beside the benchmarks' reports.
+      if (report.is_object() && report.contains("benchmark") && report.contains("figures")) {
+        reports.push_back(std::move(report));
+      }
     } catch (const std::exception&) {
       continue;  // a foreign or half-written file does not break the table
     }
