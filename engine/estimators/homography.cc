@@ -5,6 +5,7 @@
 #include <opencv2/core/eigen.hpp>
 
 #include "engine/core/error.h"
+#include "engine/estimators/usac_params.h"
 #include "engine/geometry/rotation.h"
 
 namespace skinmap {
@@ -52,15 +53,7 @@ std::optional<HomographyEstimate> estimate_homography(const std::vector<Eigen::V
     throw Error(ErrorKind::kInvalidArgument, "estimate homography", "correspondences", "src and dst differ in count");
   }
   if (src.size() < 4) return std::nullopt;
-  cv::UsacParams usac;
-  usac.threshold = options.threshold_px;
-  usac.confidence = options.confidence;
-  usac.maxIterations = options.max_iterations;
-  usac.randomGeneratorState = options.seed;
-  usac.sampler = cv::SAMPLING_UNIFORM;
-  usac.score = cv::SCORE_METHOD_MSAC;
-  usac.loMethod = cv::LOCAL_OPTIM_INNER_LO;
-  usac.isParallel = false;  // deterministic for a given seed
+  const cv::UsacParams usac = usac_params(options, cv::SCORE_METHOD_MSAC, cv::LOCAL_OPTIM_INNER_LO);
   cv::Mat mask;
   const auto cv_src = to_cv(src), cv_dst = to_cv(dst);
   cv::Mat H = cv::findHomography(cv_src, cv_dst, mask, usac);

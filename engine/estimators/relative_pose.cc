@@ -4,6 +4,7 @@
 #include <opencv2/core/eigen.hpp>
 
 #include "engine/core/error.h"
+#include "engine/estimators/usac_params.h"
 
 namespace skinmap {
 
@@ -25,15 +26,8 @@ std::optional<RelativePoseEstimate> estimate_relative_pose(const std::vector<Eig
   }
   cv::Mat camera;
   cv::eigen2cv(K, camera);
-  cv::UsacParams usac;
-  usac.threshold = options.threshold_px;
-  usac.confidence = options.confidence;
-  usac.maxIterations = options.max_iterations;
-  usac.randomGeneratorState = options.seed;
-  usac.sampler = cv::SAMPLING_UNIFORM;
-  usac.score = cv::SCORE_METHOD_RANSAC;
-  usac.loMethod = cv::LOCAL_OPTIM_NULL;
-  usac.isParallel = false;
+  // Classic inlier counting, so inlier ratios compare with the thesis.
+  const cv::UsacParams usac = usac_params(options, cv::SCORE_METHOD_RANSAC, cv::LOCAL_OPTIM_NULL);
   cv::Mat mask;
   const cv::Mat no_distortion;
   const cv::Mat E = cv::findEssentialMat(a, b, camera, camera, no_distortion, no_distortion, mask, usac);
