@@ -8,6 +8,7 @@
 #include <mutex>
 #include <string>
 #include <thread>
+#include <type_traits>
 
 #include <Eigen/Geometry>
 #include <Eigen/LU>
@@ -430,37 +431,25 @@ struct Compounder::Impl {
       for (int s = 0; s < spans.count; ++s) {
         int first = 0, last = -1;
         if (!restrict_span(spans.spans[s], p, f.step_x, box, first, last)) continue;
+        // One body for every compounding mode; the mode stays a template argument so the
+        // inner loops are specialised.
+        const auto splat = [&](auto mode_constant) {
+          constexpr Compounding mode = decltype(mode_constant)::value;
+          if (igsio) {
+            linear ? linear_igsio<mode>(row, first, last, pi, f.step_x_fixed, box)
+                   : nn_igsio<mode>(row, first, last, pi, f.step_x_fixed, box);
+          } else if (linear) {
+            linear_exact<mode>(row, first, last, p, f.step_x, box);
+          } else if (int32_index) {
+            nn_runs<mode>(row, first, last, p, f.step_x, box, index);
+          } else {
+            nn_exact<mode>(row, first, last, p, f.step_x, box);
+          }
+        };
         switch (options.compounding) {
-          case Compounding::kMean:
-            if (igsio) {
-              linear ? linear_igsio<Compounding::kMean>(row, first, last, pi, f.step_x_fixed, box)
-                     : nn_igsio<Compounding::kMean>(row, first, last, pi, f.step_x_fixed, box);
-            } else {
-              if (linear) linear_exact<Compounding::kMean>(row, first, last, p, f.step_x, box);
-              else if (int32_index) nn_runs<Compounding::kMean>(row, first, last, p, f.step_x, box, index);
-              else nn_exact<Compounding::kMean>(row, first, last, p, f.step_x, box);
-            }
-            break;
-          case Compounding::kMaximum:
-            if (igsio) {
-              linear ? linear_igsio<Compounding::kMaximum>(row, first, last, pi, f.step_x_fixed, box)
-                     : nn_igsio<Compounding::kMaximum>(row, first, last, pi, f.step_x_fixed, box);
-            } else {
-              if (linear) linear_exact<Compounding::kMaximum>(row, first, last, p, f.step_x, box);
-              else if (int32_index) nn_runs<Compounding::kMaximum>(row, first, last, p, f.step_x, box, index);
-              else nn_exact<Compounding::kMaximum>(row, first, last, p, f.step_x, box);
-            }
-            break;
-          case Compounding::kLatest:
-            if (igsio) {
-              linear ? linear_igsio<Compounding::kLatest>(row, first, last, pi, f.step_x_fixed, box)
-                     : nn_igsio<Compounding::kLatest>(row, first, last, pi, f.step_x_fixed, box);
-            } else {
-              if (linear) linear_exact<Compounding::kLatest>(row, first, last, p, f.step_x, box);
-              else if (int32_index) nn_runs<Compounding::kLatest>(row, first, last, p, f.step_x, box, index);
-              else nn_exact<Compounding::kLatest>(row, first, last, p, f.step_x, box);
-            }
-            break;
+          case Compounding::kMean: splat(std::integral_constant<Compounding, Compounding::kMean>{}); break;
+          case Compounding::kMaximum: splat(std::integral_constant<Compounding, Compounding::kMaximum>{}); break;
+          case Compounding::kLatest: splat(std::integral_constant<Compounding, Compounding::kLatest>{}); break;
         }
       }
     }
