@@ -1,1 +1,2 @@
-skinmap_test(skinmap_calibration_tests SOURCES camera_calibration_test.cc LIBS skinmap_calibration skinmap_io)
+skinmap_test(skinmap_calibration_tests SOURCES camera_calibration_test.cc
+  LIBS skinmap_calibration skinmap_io skinmap_simulation)

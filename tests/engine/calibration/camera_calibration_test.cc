@@ -6,6 +6,8 @@
 
 #include "engine/core/error.h"
 #include "engine/io/session_bundle.h"
+#include "engine/simulation/simulator.h"
+#include "tests/support/temp_dir.h"
 #include "tests/support/shared_data.h"
 
 namespace skinmap {
@@ -69,6 +71,46 @@ TEST(CameraCalibration, TooFewBoardsIsAClearError) {
     EXPECT_EQ(e.reason(), "the board was found in 0 of 5 views; at least 4 are needed");
   }
   EXPECT_THROW(calibrate_camera(blank, names, {6, 6, 0.5}, {}, Progress::none()), Error);
+}
+
+}  // namespace
+}  // namespace skinmap
+
+namespace skinmap {
+namespace {
+
+// Our own simulator's checkerboard recording, against the K it rendered with.
+TEST(CameraCalibration, RecoversTheSimulatorsIntrinsicsAndWarnsAboutCoverage) {
+  testing::TempDir dir;
+  sim::SimulationOptions options;
+  options.path.frames = 3;
+  options.path.length_mm = 20.0;
+  options.calibration = true;
+  sim::simulate(options, dir / "s", Progress::none());
+  std::vector<cv::Mat> images;
+  std::vector<std::string> names;
+  for (int i = 0; i < 20; ++i) {
+    char name[16];
+    std::snprintf(name, sizeof name, "%06d.png", i);
+    const cv::Mat image = cv::imread((dir / "s/calibration/checkerboard" / name).string(), cv::IMREAD_GRAYSCALE);
+    if (image.empty()) continue;
+    images.push_back(image);
+    names.push_back(name);
+  }
+  ASSERT_GE(images.size(), 10u);
+  const CameraCalibration c = calibrate_camera(images, names, {9, 6, 0.5}, {}, Progress::none());
+  const CameraModel truth = sim::simulated_camera();
+  std::printf("[ measure ] simulator recording: fx %.2f fy %.2f cx %.2f cy %.2f rms %.3f coverage %.2f (true %.0f %.0f %.0f %.0f)\n",
+              c.K[0], c.K[4], c.K[2], c.K[5], c.rms_px, c.coverage, truth.fx(), truth.fy(), truth.cx(), truth.cy());
+  EXPECT_NEAR(c.K[0], truth.fx(), 0.02 * truth.fx());
+  EXPECT_NEAR(c.K[4], truth.fy(), 0.02 * truth.fy());
+  EXPECT_NEAR(c.K[2], truth.cx(), 3.0);
+  EXPECT_NEAR(c.K[5], truth.cy(), 3.0);
+  EXPECT_LT(c.rms_px, 0.3);
+  // A 4.5 x 3 mm board seen from 27 mm never reaches the image corners: say so.
+  bool coverage_warning = false;
+  for (const auto& w : c.warnings) coverage_warning = coverage_warning || w.find("cover") != std::string::npos;
+  EXPECT_TRUE(coverage_warning);
 }
 
 }  // namespace
