@@ -8,25 +8,15 @@
 #include <opencv2/imgproc.hpp>
 
 #include "engine/core/error.h"
+#include "engine/simulation/counter_hash.h"
 #include "engine/simulation/surface.h"
 
 namespace skinmap::sim {
 namespace {
 
-// Counter-based noise: every pixel's noise depends only on (seed, pixel, channel), so
-// parallel rendering stays deterministic.
-inline std::uint64_t mix(std::uint64_t x) {
-  x ^= x >> 30;
-  x *= 0xbf58476d1ce4e5b9ull;
-  x ^= x >> 27;
-  x *= 0x94d049bb133111ebull;
-  x ^= x >> 31;
-  return x;
-}
-
 // Approximately standard normal: the sum of four uniforms (Irwin-Hall), rescaled.
 inline float gaussian(std::uint64_t key) {
-  const std::uint64_t h = mix(key);
+  const std::uint64_t h = counter_hash(key);
   float s = 0.0f;
   for (int i = 0; i < 4; ++i) s += static_cast<float>((h >> (16 * i)) & 0xFFFF) * (1.0f / 65536.0f);
   return (s - 2.0f) * 1.7320508f;

@@ -7,20 +7,13 @@
 #include <opencv2/core.hpp>
 
 #include "engine/core/error.h"
+#include "engine/simulation/counter_hash.h"
 #include "engine/simulation/surface.h"
 
 namespace skinmap::sim {
 namespace {
-inline std::uint64_t mix(std::uint64_t x) {
-  x ^= x >> 31;
-  x *= 0x7fb5d329728ea185ull;
-  x ^= x >> 27;
-  x *= 0x81dadef4bc2dd44dull;
-  x ^= x >> 33;
-  return x;
-}
 inline float unit_noise(std::uint64_t key, int which) {
-  return static_cast<float>((mix(key) >> (32 * which)) & 0xFFFFFFFFull) * (1.0f / 4294967296.0f) - 0.5f;
+  return static_cast<float>((counter_hash(key) >> (32 * which)) & 0xFFFFFFFFull) * (1.0f / 4294967296.0f) - 0.5f;
 }
 }  // namespace
 
