@@ -25,6 +25,8 @@ include(cmake/Dependencies.cmake)
 #   server                                             wires engine and storage to HTTP
 #   tools/skinmap                                      the command line
 add_subdirectory(engine)
+add_subdirectory(storage)
+add_subdirectory(server)
 add_subdirectory(tools)
 
 if(SKINMAP_BUILD_TESTS)

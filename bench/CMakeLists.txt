@@ -17,12 +17,20 @@ skinmap_bench(bench_bundle_read SOURCES bundle_read_bench.cc
   LIBS skinmap_io LibArchive::LibArchive ${OpenCV_LIBS})
 
 skinmap_bench(bench_compound SOURCES compound_bench.cc LIBS skinmap_volume)
+skinmap_bench(bench_compound_phantom SOURCES compound_phantom_bench.cc LIBS skinmap_surface skinmap_volume)
 
 skinmap_bench(bench_simulate SOURCES simulate_bench.cc LIBS skinmap_simulation)
 
 skinmap_bench(bench_homography SOURCES homography_bench.cc LIBS skinmap_estimators ${OpenCV_LIBS})
 skinmap_bench(bench_frontend SOURCES frontend_bench.cc LIBS skinmap_planar)
 skinmap_bench(bench_planar SOURCES planar_bench.cc LIBS skinmap_planar skinmap_simulation)
+skinmap_bench(bench_slam SOURCES slam_bench.cc LIBS skinmap_slam skinmap_simulation skinmap_io)
+skinmap_bench(bench_us_calibration SOURCES us_calibration_bench.cc LIBS skinmap_calibration skinmap_simulation)
+
+skinmap_bench(bench_server SOURCES bench_server.cc ${PROJECT_SOURCE_DIR}/tests/server/http_client.cc
+  LIBS skinmap_storage skinmap_io Boost::headers)
+add_dependencies(bench_server skinmap)
+target_compile_definitions(bench_server PRIVATE SKINMAP_BINARY_DEFAULT="$<TARGET_FILE:skinmap>")
 
 # `bench_all` builds every benchmark (bench/run.sh).
 get_property(skinmap_bench_targets DIRECTORY PROPERTY BUILDSYSTEM_TARGETS)

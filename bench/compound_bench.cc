@@ -3,8 +3,9 @@
 // 0.2 mm, nearest-neighbour and linear splatting with mean compounding, on 1 and 2
 // threads, against a straightforward single-threaded splatter measured in the same run
 // (a 4x4 transform per pixel, floor/round, bounds checks, float sums). Also STICK hole
-// filling at 0.2 mm (IGSIO took 2.6-3.2 s on 2 threads on this machine kind) and the
-// peak memory.
+// filling at 0.2 mm (IGSIO took 2.6-3.2 s on 2 threads on this machine kind) against
+// IGSIO's per-voxel stick search written out straightforwardly, and the peak memory.
+// The machine's load average is recorded before and after: shared machines are noisy.
 //
 // Frames are decoded once up front: this measures compounding, not zlib.
 //
@@ -13,6 +14,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -120,6 +123,75 @@ CompoundedVolume compound(const Frames& f, const VolumeGrid& g, Interpolation in
   return c.finish();
 }
 
+// IGSIO's STICK search per hole, the straightforward way: walk each of the 13 sticks
+// outwards until a hit voxel (the engine instead reads distance maps).
+constexpr int kSticks[13][3] = {{1, 0, 0},  {0, 1, 0},  {0, 0, 1},  {1, 1, 0},  {1, 0, 1},
+                                {0, 1, 1},  {1, -1, 0}, {1, 0, -1}, {0, 1, -1}, {1, 1, 1},
+                                {-1, 1, 1}, {1, -1, 1}, {-1, -1, 1}};
+
+std::int64_t baseline_sticks(const VolumeGrid& g, std::vector<std::uint8_t>& voxels, const std::vector<std::uint8_t>& hit,
+                             int limit) {
+  const std::vector<std::uint8_t> in = voxels;
+  const int nx = g.dims[0], ny = g.dims[1], nz = g.dims[2];
+  std::int64_t filled = 0;
+  for (int z = 0; z < nz; ++z)
+    for (int y = 0; y < ny; ++y)
+      for (int x = 0; x < nx; ++x) {
+        if (hit[static_cast<std::size_t>(g.index(x, y, z))]) continue;
+        double best = 0.0, sum = 0.0, sum_w = 0.0;
+        for (const auto& d : kSticks) {
+          int ends[2] = {0, 0}, values[2] = {0, 0};
+          for (int side = 0; side < 2; ++side) {
+            const int sign = side == 0 ? 1 : -1;
+            for (int j = 1; j + ends[0] + 1 <= limit; ++j) {
+              const int xx = x + sign * j * d[0], yy = y + sign * j * d[1], zz = z + sign * j * d[2];
+              if (xx < 0 || yy < 0 || zz < 0 || xx >= nx || yy >= ny || zz >= nz) break;
+              const auto w = static_cast<std::size_t>(g.index(xx, yy, zz));
+              if (hit[w]) {
+                ends[side] = j;
+                values[side] = in[w];
+                break;
+              }
+            }
+            if (ends[side] == 0) break;
+          }
+          if (ends[0] == 0 || ends[1] == 0) continue;
+          const double total = ends[0] + ends[1] + 1;
+          const double weight = 1.0 / (total * std::sqrt(double(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])));
+          const double wf = (ends[1] + 1) / total;
+          const auto value = static_cast<std::uint8_t>((1.0 - wf) * values[1] + wf * values[0]);
+          if (weight > best) {
+            best = weight;
+            sum = sum_w = 0.0;
+          }
+          if (weight == best) {
+            sum += value * weight;
+            sum_w += weight;
+          }
+        }
+        if (sum_w != 0.0) {
+          voxels[static_cast<std::size_t>(g.index(x, y, z))] = static_cast<std::uint8_t>(sum / sum_w);
+          ++filled;
+        }
+      }
+  return filled;
+}
+
+// CPU seconds of the whole process (all threads): on a loaded machine wall time mostly
+// measures the other processes; CPU time is closer to what the code costs.
+double process_cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
+
+double load_average() {
+  std::ifstream in("/proc/loadavg");
+  double one = -1.0;
+  in >> one;
+  return one;
+}
+
 // Fraction of voxels whose grey value (mean, rounded) differs from the baseline's.
 double disagreement(const CompoundedVolume& ours, const std::vector<float>& sum, const std::vector<float>& wt) {
   std::int64_t differ = 0;
@@ -162,6 +234,7 @@ int main(int argc, char** argv) {
   report.set_parameter("frame", std::to_string(frames.width) + "x" + std::to_string(frames.height) + " u8");
   report.set_parameter("runs", runs);
   report.set_parameter("arithmetic", "exact (float sums)");
+  report.set_parameter("load_average_1min_at_start", load_average());
 
   for (double spacing : {0.5, 0.2}) {
     const VolumeGrid g = grid_for(frames, spacing);
@@ -182,13 +255,17 @@ int main(int argc, char** argv) {
       report.add({base_name, mpx / b.median_s, "M px/s", "", "input pixels per second"});
       for (int threads : {1, 2}) {
         CompoundedVolume v;
+        const double cpu0 = process_cpu_seconds();
         const auto t = bench::time_runs(runs, [&] { v = compound(frames, g, interp, threads); });
+        const double cpu = (process_cpu_seconds() - cpu0) / runs;
         const double off = disagreement(v, sum, wt);
         char note[96];
         std::snprintf(note, sizeof note, "input pixels per second; %.4f%% of voxels differ from the baseline by >1",
                       100.0 * off);
-        report.add_with_ratio({mode + " " + at + ", " + std::to_string(threads) + " thread" + (threads > 1 ? "s" : ""),
-                               mpx / t.median_s, "M px/s", base_name, note});
+        const std::string name = mode + " " + at + ", " + std::to_string(threads) + " thread" + (threads > 1 ? "s" : "");
+        report.add_with_ratio({name, mpx / t.median_s, "M px/s", base_name, note});
+        report.add({name + ", per CPU second", mpx / cpu, "M px/CPU-s", "",
+                    "input pixels per CPU second of all threads (mean of the runs)"});
       }
     }
   }
@@ -209,20 +286,31 @@ int main(int argc, char** argv) {
     o.stick_length = 9;
     o.sticks_to_use = 1;
     const std::string what = dense ? "399 frames" : "21 frames";
+    const std::string base_name = "STICK 0.2 mm, " + what + ", baseline search 1 thread";
+    std::vector<std::uint8_t> expected = v.voxels;
+    std::int64_t base_filled = 0;
+    const auto b = bench::time_runs(1, [&] {
+      expected = v.voxels;
+      base_filled = baseline_sticks(g, expected, hit, o.stick_length);
+    });
+    report.add({base_name, b.median_s, "s", "", std::to_string(base_filled) + " filled"});
     for (int threads : {1, 2}) {
       HoleFillResult r;
+      std::vector<std::uint8_t> voxels;
       const auto t = bench::time_runs(runs, [&] {
-        std::vector<std::uint8_t> voxels = v.voxels;
+        voxels = v.voxels;
         r = fill_holes(g, voxels, hit, o, threads, Progress::none());
       });
-      char note[128];
-      std::snprintf(note, sizeof note, "%lld holes, %lld filled; IGSIO: 2.6-3.2 s on 2 threads",
-                    static_cast<long long>(r.holes), static_cast<long long>(r.filled));
-      report.add({"STICK hole filling 0.2 mm, " + what + ", " + std::to_string(threads) + " thread" +
-                      (threads > 1 ? "s" : ""),
-                  t.median_s, "s", "", note});
+      char note[160];
+      std::snprintf(note, sizeof note, "%lld holes, %lld filled, %s the baseline's volume; IGSIO: 2.6-3.2 s on 2 threads",
+                    static_cast<long long>(r.holes), static_cast<long long>(r.filled),
+                    voxels == expected ? "identical to" : "DIFFERS from");
+      report.add_with_ratio({"STICK hole filling 0.2 mm, " + what + ", " + std::to_string(threads) + " thread" +
+                                 (threads > 1 ? "s" : ""),
+                             t.median_s, "s", base_name, note});
     }
   }
+  report.set_parameter("load_average_1min_at_end", load_average());
   report.add({"peak resident memory", bench::peak_rss_mib(), "MiB", "",
               "whole benchmark process (decoded frames, the baseline's and the compounder's buffers at 0.2 mm)"});
   report.write(results);

@@ -1,6 +1,6 @@
 // How fast `skinmap simulate` writes the default session (issue 3 asks for 20 frames/s
 // on 2 cores), against the floor set by writing the same number of frames of flat
-// images with cv::imwrite at the session writer's PNG level (measured in the same run),
+// images with cv::imwrite at the session writer's PNG setting (measured in the same run),
 // with the per-stage costs that explain the difference.
 //
 // Usage: bench_simulate [--runs R] [--results DIR]
@@ -72,8 +72,8 @@ int main(int argc, char** argv) {
   std::vector<std::uint8_t> bytes;
   const auto encode_t = bench::time_runs(runs, [&] {
     for (int i = 0; i < kSample; ++i) {
-      cv::imencode(".png", camera, bytes, {cv::IMWRITE_PNG_COMPRESSION, 1});
-      cv::imencode(".png", ultrasound, bytes, {cv::IMWRITE_PNG_COMPRESSION, 1});
+      cv::imencode(".png", camera, bytes);
+      cv::imencode(".png", ultrasound, bytes);
     }
   });
 
@@ -84,8 +84,8 @@ int main(int argc, char** argv) {
     const fs::path dir = work / "flat";
     fs::create_directories(dir);
     for (std::size_t i = 0; i < frames; ++i) {
-      cv::imwrite((dir / ("c" + std::to_string(i) + ".png")).string(), flat_camera, {cv::IMWRITE_PNG_COMPRESSION, 1});
-      cv::imwrite((dir / ("u" + std::to_string(i) + ".png")).string(), flat_us, {cv::IMWRITE_PNG_COMPRESSION, 1});
+      cv::imwrite((dir / ("c" + std::to_string(i) + ".png")).string(), flat_camera);
+      cv::imwrite((dir / ("u" + std::to_string(i) + ".png")).string(), flat_us);
     }
     fs::remove_all(dir);
   });
@@ -103,12 +103,16 @@ int main(int argc, char** argv) {
   report.add_with_ratio({"simulate default session", frames / simulate_t.median_s, "frames/s",
                          "write flat frames (baseline)", "wall time including the scene setup"});
   report.add({"simulate CPU time per frame", 1e3 * cpu_s / frames, "ms", "",
-              "all threads, last run: what a frame costs a loaded machine"});
+              "all threads, last run, setup included: what a frame costs a loaded machine"});
+  report.add({"simulate frames/s CPU-bound on 2 cores", 2.0 * frames / cpu_s, "frames/s", "",
+              "derived: 2 cores / CPU time per frame, the rate on an otherwise idle 2-core machine "
+              "if both cores were kept busy; the wall-clock figure above is what the shared machine gave"});
   report.add({"scene setup", setup_s, "s", "", "skin texture and phantom built concurrently, gel, rays"});
   report.add({"camera render", 1e3 * camera_t.median_s / kSample, "ms", "", "per frame, all OpenCV threads"});
   report.add({"ultrasound render", 1e3 * ultrasound_t.median_s / kSample, "ms", "", "per frame, all OpenCV threads"});
   report.add({"PNG encode", 1e3 * encode_t.median_s / kSample, "ms", "",
-              "per frame, camera + ultrasound, level 1; overlaps the next frame's rendering"});
+              "per frame, camera + ultrasound, OpenCV's speed-tuned default (level 1, SUB filter, RLE); "
+              "overlaps the next frame's rendering"});
   report.add({"scene memory", static_cast<double>(scene.bytes()) / (1 << 20), "MiB", "",
               "texture mip pyramid + phantom speckle tiles"});
   report.add({"peak resident memory", bench::peak_rss_mib(), "MiB", "", "whole benchmark process"});

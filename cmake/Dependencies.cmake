@@ -6,3 +6,8 @@ find_package(CLI11 REQUIRED)
 find_package(LibArchive REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(Threads REQUIRED)
+# Platform (storage/, server/): SQLite metadata, SHA-256 from libcrypto, Beast/Asio (header-only).
+find_package(SQLite3 3.35 REQUIRED)
+find_package(OpenSSL 3 REQUIRED COMPONENTS Crypto)
+find_package(Boost 1.74 REQUIRED)
+find_package(Ceres 2.1 REQUIRED)  # non-linear least squares (probe calibration)

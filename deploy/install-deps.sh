@@ -7,9 +7,10 @@ packages=(
   build-essential cmake ninja-build ccache pkg-config git
   libopencv-dev libeigen3-dev libceres-dev libflann-dev
   libboost-dev libboost-system-dev libboost-filesystem-dev
-  libsqlite3-dev libvtk9-dev
+  libsqlite3-dev libssl-dev libyaml-dev libvtk9-dev
   nlohmann-json3-dev libcli11-dev libarchive-dev zlib1g-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  chromium chromium-driver   # browser tests of web/ (tests/web)
 )
 
 missing=()

@@ -15,6 +15,7 @@ add_subdirectory(estimators)  # RANSAC homography and relative pose, pose from h
 add_subdirectory(features)  # grey conversion, CLAHE, SIFT, descriptor matching
 add_subdirectory(calibration)  # camera intrinsics from checkerboards
 add_subdirectory(planar)    # planar skin tracking by chained homographies (thesis 2.1)
+add_subdirectory(slam)      # skin SLAM: mapping, tracking, relocalization, loop closure (thesis 2.2, 2.4)
 add_subdirectory(simulation)  # synthetic scan sessions with ground truth (skinmap simulate)
 add_subdirectory(volume)      # freehand 3D compounding, reslicing, PLUS sequences (no VTK)
 add_subdirectory(surface)     # segmentation, surfaces, volume/area, STL/VTP/VTI (the only VTK user)

@@ -24,4 +24,7 @@ function(skinmap_test name)
 endfunction()
 
 add_subdirectory(engine)
+add_subdirectory(storage)
+add_subdirectory(server)
 add_subdirectory(tools)
+add_subdirectory(web)

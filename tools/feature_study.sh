@@ -3,14 +3,37 @@
 # sweeps: four skin tones x four exposure levels (Y channel, CLAHE on and off), and all
 # grey channels on tone 2 at exposure 3. Frames 5 mm apart (10 frames at 0.5 mm), ten
 # pairs, as in the thesis. Writes bench/results/feature_study.md and .json.
-# Usage: tools/feature_study.sh [BUILD_DIR]
+# The sixteen cells are independent: they run JOBS at a time (default 2) and are
+# assembled in order, so the tables do not depend on JOBS.
+# Usage: tools/feature_study.sh [BUILD_DIR] [JOBS]
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 skinmap=${1:-$root/build}/tools/skinmap/skinmap
+jobs=${2:-2}
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
-out_md=$root/bench/results/feature_study.md
-out_json=$root/bench/results/feature_study.json
+# Written in the work folder and moved into place at the end: a failed run leaves the
+# previous results whole.
+final_md=$root/bench/results/feature_study.md
+final_json=$root/bench/results/feature_study.json
+out_md=$work/feature_study.md
+out_json=$work/feature_study.json
+
+# One cell: simulate, then the Y-channel study; the tone 2, exposure 3 session is kept
+# for the all-channel table (the same seed, tone and exposure).
+cell() {
+  local tone=$1 exposure=$2 session=$work/t$1e$2
+  "$skinmap" -q simulate --out "$session" --seed $((20 + tone)) --tone "$tone" --exposure "$exposure" \
+    --length-mm 55 >/dev/null
+  "$skinmap" -q features "$session" --channels Y --pair-step 10 --pairs 10 --out-json "$work/rows_t${tone}e${exposure}.json" \
+    >/dev/null
+  [ "$tone$exposure" = 23 ] || rm -rf "$session"
+}
+export -f cell
+export skinmap work
+for tone in 1 2 3 4; do for exposure in 1 2 3 4; do echo "$tone $exposure"; done; done |
+  xargs -P "$jobs" -n 2 bash -c 'cell "$0" "$1"'
+
 {
   echo "# Feature-quality study on simulated skin"
   echo
@@ -26,10 +49,8 @@ echo "[" > "$out_json"
 first=1
 for tone in 1 2 3 4; do
   for exposure in 1 2 3 4; do
-    session=$work/t${tone}e${exposure}
-    "$skinmap" -q simulate --out "$session" --seed $((20 + tone)) --tone $tone --exposure $exposure --length-mm 55 >/dev/null
-    "$skinmap" -q features "$session" --channels Y --pair-step 10 --pairs 10 --out-json "$work/rows.json" >/dev/null
-    python3 - "$work/rows.json" "$tone" "$exposure" >> "$out_md" <<'PY'
+    rows=$work/rows_t${tone}e${exposure}.json
+    python3 - "$rows" "$tone" "$exposure" >> "$out_md" <<'PY'
 import json, sys
 rows = json.load(open(sys.argv[1]))
 for r in rows:
@@ -38,19 +59,19 @@ for r in rows:
 PY
     [ $first -eq 1 ] || echo "," >> "$out_json"
     first=0
-    python3 -c "import json,sys; print(json.dumps({'tone': $tone, 'exposure': $exposure, 'rows': json.load(open('$work/rows.json'))}))" >> "$out_json"
-    rm -rf "$session"
+    python3 -c "import json,sys; print(json.dumps({'tone': $tone, 'exposure': $exposure, 'rows': json.load(open('$rows'))}))" >> "$out_json"
   done
 done
 echo "]" >> "$out_json"
-session=$work/channels
-"$skinmap" -q simulate --out "$session" --seed 22 --tone 2 --exposure 3 --length-mm 55 >/dev/null
 {
   echo
   echo "All grey channels, tone 2, exposure 3:"
   echo
-  "$skinmap" -q features "$session" --pair-step 10 --pairs 10 --plot "$root/bench/results/feature_study_channels.png"
+  "$skinmap" -q features "$work/t2e3" --pair-step 10 --pairs 10 --plot "$work/feature_study_channels.png"
   echo
   echo "![channels](feature_study_channels.png)"
 } >> "$out_md"
-echo "wrote $out_md"
+mv "$work/feature_study_channels.png" "$root/bench/results/feature_study_channels.png"
+mv "$out_json" "$final_json"
+mv "$out_md" "$final_md"
+echo "wrote $final_md"

@@ -4,6 +4,9 @@
 
 #include "engine/core/error.h"
 #include "engine/io/poses_file.h"
+#include "engine/pipelines/slam_report.h"
+#include "engine/slam/skin_map_file.h"
+#include "engine/slam/skin_slam.h"
 #include "engine/volume/reconstruct.h"
 #include "engine/volume/session_frame_source.h"
 #include "engine/volume/volume_grid.h"
@@ -11,38 +14,30 @@
 
 namespace skinmap {
 
-std::string SessionReconstructionOptions::check() const {
-  if (std::string bad = planar.check(); !bad.empty()) return "planar." + bad;
-  if (std::string bad = volume.check(); !bad.empty()) return "volume." + bad;
-  return {};
+namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
-ReconstructionSummary reconstruct_session(SessionBundle& bundle, const SessionReconstructionOptions& options,
-                                  const std::filesystem::path& out_dir, Progress& progress) {
-  if (const std::string bad = options.check(); !bad.empty()) {
-    throw Error(ErrorKind::kInvalidArgument, "reconstruct", "SessionReconstructionOptions", bad);
-  }
-  if (options.method == ReconstructionMethod::kSlam) {
-    throw Error(ErrorKind::kInvalidArgument, "reconstruct", "--method slam",
-                "skin SLAM for curved skin is not in this build yet; use --method planar (near-planar skin)");
-  }
+struct MethodOutput {
+  PosesFile poses;
+  Report report;
+};
+
+MethodOutput run_planar(SessionBundle& bundle, const SessionReconstructionOptions& options, Progress& progress) {
   const Session& session = bundle.session();
   const auto start = std::chrono::steady_clock::now();
   PlanarTrackerOptions planar = options.planar;
   planar.marker_size_mm = session.marker ? session.marker->size_mm : 0.0;
   BundleCameraFrames frames(bundle);
-  const CameraModel camera = camera_model(session);
-  const PlanarTrackingResult tracking = track_planar(frames, camera, planar, progress);
-  const double tracking_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const PlanarTrackingResult tracking = track_planar(frames, camera_model(session), planar, progress);
+  const double tracking_seconds = seconds_since(start);
 
-  ReconstructionSummary summary;
-  summary.method = "planar";
-  summary.frames = session.frames.size();
-  summary.metric = tracking.metric;
-  PosesFile poses;
-  poses.scale = tracking.metric ? PoseScale::kMetric : PoseScale::kArbitrary;
+  MethodOutput out;
+  out.poses.scale = tracking.metric ? PoseScale::kMetric : PoseScale::kArbitrary;
   const Rigid3 image_to_camera = camera_from_image(session);
-  Report& report = summary.report;
+  Report& report = out.report;
   report.method = "planar";
   report.scale = tracking.metric ? "metric" : "arbitrary";
   for (std::size_t i = 0; i < tracking.frames.size(); ++i) {
@@ -54,9 +49,8 @@ ReconstructionSummary reconstruct_session(SessionBundle& bundle, const SessionRe
     if (f.tracked) {
       pose.world_from_camera = f.world_from_camera;
       pose.world_from_image = f.world_from_camera * image_to_camera;
-      ++summary.tracked;
     }
-    poses.frames.push_back(std::move(pose));
+    out.poses.frames.push_back(std::move(pose));
     report.frames.push_back({i, f.tracked, f.matches, f.inliers,
                              f.matches > 0 ? static_cast<double>(f.inliers) / f.matches : 0.0, f.rms_transfer_px,
                              f.marker_anchored});
@@ -69,23 +63,65 @@ ReconstructionSummary reconstruct_session(SessionBundle& bundle, const SessionRe
                                       tracking.matching_seconds)}};
   report.extra["reprojection_error_meaning"] = "planar: RMS homography transfer error of the inliers, ideal pixels";
   report.extra["keyframe_meaning"] = "planar: the frame was re-anchored to the scale marker";
+  return out;
+}
+
+MethodOutput run_slam(SessionBundle& bundle, const SessionReconstructionOptions& options,
+                      const std::filesystem::path& out_dir, Progress& progress) {
+  const Session& session = bundle.session();
+  SlamOptions slam_options = options.slam;
+  slam_options.marker_size_mm = session.marker ? session.marker->size_mm : 0.0;
+  BundleCameraFrames frames(bundle);
+  const CameraModel camera = camera_model(session);
+  const SlamResult slam = run_skin_slam(frames, camera, slam_options, progress);
+  MethodOutput out{slam_poses(slam, session), slam_report(slam)};
+  if (slam.map.keyframe_count() > 0) {
+    const auto start = std::chrono::steady_clock::now();
+    write_skin_map(out_dir / "skin_map.bin", slam.map, camera, slam.metric);
+    out.report.stages.push_back({"writing the skin map", seconds_since(start)});
+  }
+  return out;
+}
+
+}  // namespace
+
+std::string SessionReconstructionOptions::check() const {
+  if (std::string bad = planar.check(); !bad.empty()) return "planar." + bad;
+  if (std::string bad = slam.check(); !bad.empty()) return "slam." + bad;
+  if (std::string bad = volume.check(); !bad.empty()) return "volume." + bad;
+  return {};
+}
+
+ReconstructionSummary reconstruct_session(SessionBundle& bundle, const SessionReconstructionOptions& options,
+                                          const std::filesystem::path& out_dir, Progress& progress) {
+  if (const std::string bad = options.check(); !bad.empty()) {
+    throw Error(ErrorKind::kInvalidArgument, "reconstruct", "SessionReconstructionOptions", bad);
+  }
   std::error_code ec;
   std::filesystem::create_directories(out_dir, ec);
   if (ec) throw Error(ErrorKind::kIo, "create output folder", out_dir.string(), ec.message());
-  write_poses_file(out_dir / "poses.json", poses);
+  const bool planar = options.method == ReconstructionMethod::kPlanar;
+  MethodOutput out = planar ? run_planar(bundle, options, progress) : run_slam(bundle, options, out_dir, progress);
 
+  ReconstructionSummary summary;
+  summary.method = out.report.method;
+  summary.frames = out.poses.frames.size();
+  summary.metric = out.poses.scale == PoseScale::kMetric;
+  for (const FramePose& f : out.poses.frames) summary.tracked += f.tracked ? 1 : 0;
+  write_poses_file(out_dir / "poses.json", out.poses);
+  Report& report = out.report;
   if (summary.tracked > 0) {
-    const auto compound_start = std::chrono::steady_clock::now();
-    SessionFrameSource source(bundle, poses);
+    const auto start = std::chrono::steady_clock::now();
+    SessionFrameSource source(bundle, out.poses);
     const ReconstructionResult volume = reconstruct(source, options.volume, std::nullopt, progress);
     write_volume(out_dir / "volume.mha", make_volume8(volume.compounded.grid, volume.compounded.voxels));
-    report.stages.push_back(
-        {"compounding", std::chrono::duration<double>(std::chrono::steady_clock::now() - compound_start).count()});
+    report.stages.push_back({"compounding", seconds_since(start)});
     report.extra["volume"] = {{"dims", volume.compounded.grid.dims},
                               {"spacing_mm", volume.compounded.grid.spacing.x()},
                               {"frames_used", volume.frames_used}};
   }
   write_report_file(out_dir / "report.json", report);
+  summary.report = std::move(report);
   return summary;
 }
 

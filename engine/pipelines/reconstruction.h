@@ -1,5 +1,5 @@
 // A whole reconstruction: a validated session in, the spec's outputs out: poses.json,
-// report.json and volume.mha (the skin map joins with skin SLAM).
+// report.json, volume.mha and, for skin SLAM, the skin map (skin_map.bin).
 #pragma once
 
 #include <filesystem>
@@ -9,15 +9,19 @@
 #include "engine/io/report_file.h"
 #include "engine/io/session_bundle.h"
 #include "engine/planar/planar_tracker.h"
+#include "engine/slam/slam_options.h"
 #include "engine/volume/reconstruction_options.h"
 
 namespace skinmap {
 
+// kAuto is skin SLAM: it makes no assumption about the skin's shape. Planar tracking
+// is for near-planar skin when asked for.
 enum class ReconstructionMethod { kAuto, kPlanar, kSlam };
 
 struct SessionReconstructionOptions {
   ReconstructionMethod method = ReconstructionMethod::kAuto;
   PlanarTrackerOptions planar;
+  SlamOptions slam;  // marker_size_mm is taken from the session
   // Compounding of the ultrasound frames at the estimated poses into volume.mha.
   ReconstructionOptions volume;
 
@@ -32,8 +36,8 @@ struct ReconstructionSummary {
   Report report;
 };
 
-// Writes DIR/poses.json, DIR/report.json and DIR/volume.mha (DIR is created). Throws
-// Error(kInvalidArgument) for a method this build cannot run yet.
+// Writes DIR/poses.json, DIR/report.json, DIR/volume.mha (when a frame is tracked)
+// and, for SLAM, DIR/skin_map.bin (DIR is created).
 ReconstructionSummary reconstruct_session(SessionBundle& bundle, const SessionReconstructionOptions& options,
                                   const std::filesystem::path& out_dir, Progress& progress);
 

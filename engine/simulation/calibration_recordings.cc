@@ -6,6 +6,7 @@
 #include <random>
 
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "engine/core/error.h"
 #include "engine/io/session_write.h"
@@ -118,6 +119,67 @@ Rigid3 random_view(std::mt19937& rng, double distance_lo, double distance_hi, do
   return Rigid3::from_rotation_matrix(R, offset - R * centre_pattern);
 }
 
+// Multiplicative speckle of mean 1: the magnitude of a complex Gaussian field blurred
+// over about one resolution cell (Rayleigh distributed).
+cv::Mat speckle_field(int rows, int cols, std::uint64_t seed) {
+  cv::Mat re(rows, cols, CV_32F), im(rows, cols, CV_32F);
+  for (int r = 0; r < rows; ++r) {
+    for (int c = 0; c < cols; ++c) {
+      const std::uint64_t key = seed * 0xD1B54A32D192ED03ull + static_cast<std::uint64_t>(r * cols + c) * 4;
+      const double u1 = 0.5 - hash_noise(key), u2 = hash_noise(key + 1) + 0.5;
+      const double u3 = 0.5 - hash_noise(key + 2), u4 = hash_noise(key + 3) + 0.5;
+      re.at<float>(r, c) = static_cast<float>(std::sqrt(-2 * std::log(u1)) * std::cos(2 * kPi * u2));
+      im.at<float>(r, c) = static_cast<float>(std::sqrt(-2 * std::log(u3)) * std::cos(2 * kPi * u4));
+    }
+  }
+  cv::GaussianBlur(re, re, cv::Size(0, 0), 1.5, 0.8);
+  cv::GaussianBlur(im, im, cv::Size(0, 0), 1.5, 0.8);
+  cv::Mat magnitude;
+  cv::magnitude(re, im, magnitude);
+  return magnitude / cv::mean(magnitude)[0];
+}
+
+struct WallView {
+  bool dropout = false;
+  double dropout_begin_mm = 0, dropout_end_mm = 0;
+  bool ambiguous = false;
+};
+
+// The tank seen by the probe: the floor's specular echo (0.25 mm sigma pulse, weaker at
+// oblique incidence), its ring-down, its reverberation at twice the range, speckle.
+cv::Mat render_single_wall(const Rigid3& pattern_from_image, const CalibrationOptions& o, const WallView& view,
+                           std::uint64_t seed) {
+  cv::Mat us(o.ultrasound_height, o.ultrasound_width, CV_8U);
+  const Eigen::Matrix3d R = pattern_from_image.rotation_matrix();
+  const double cos_beam = std::max(0.3, R(2, 1));
+  const double incidence = std::pow(std::max(0.0, R(2, 1)), 4.0);
+  const cv::Mat speckle = o.wall_speckle ? speckle_field(us.rows, us.cols, seed) : cv::Mat();
+  for (int c = 0; c < us.cols; ++c) {
+    const double x = c * o.ultrasound_spacing_mm;
+    const double range = (o.wall_depth_mm - (pattern_from_image * Eigen::Vector3d(x, 0, 0)).z()) / cos_beam;
+    const bool shadowed = view.dropout && x >= view.dropout_begin_mm && x < view.dropout_end_mm;
+    for (int r = 0; r < us.rows; ++r) {
+      const double y = r * o.ultrasound_spacing_mm;
+      const double along_beam = y - range;
+      double echo = 0.0;
+      if (!shadowed) {
+        echo = 215.0 * incidence * std::exp(-0.5 * std::pow(along_beam / 0.25, 2));
+        echo += 60.0 * incidence * std::exp(-0.5 * std::pow((along_beam - 1.2) / 0.5, 2)) * (along_beam > 0 ? 1.0 : 0.0);
+        echo += o.wall_reverberation * 215.0 * incidence * std::exp(-0.5 * std::pow((y - 2 * range) / 0.3, 2));
+      }
+      if (view.ambiguous) {  // a submerged plate edge, as bright as the floor
+        echo += 215.0 * incidence * std::exp(-0.5 * std::pow((y - (0.75 * range + 0.004 * (x - 15) * 10)) / 0.25, 2));
+      }
+      const float s = o.wall_speckle ? speckle.at<float>(r, c) : 1.0f;
+      const std::uint64_t key = seed * 0x9E3779B97F4A7C15ull + static_cast<std::uint64_t>(r * us.cols + c);
+      const double background = 12.0 + (along_beam > 0 ? 25.0 : 0.0);
+      const double v = echo * (0.6 + 0.4 * s) + background * s + 16.0 * hash_noise(key);
+      us.at<std::uint8_t>(r, c) = static_cast<std::uint8_t>(std::clamp(v, 0.0, 255.0));
+    }
+  }
+  return us;
+}
+
 }  // namespace
 
 std::string CalibrationOptions::check() const {
@@ -126,6 +188,13 @@ std::string CalibrationOptions::check() const {
   if (inner_corners_x < 2 || inner_corners_y < 2 || inner_corners_x > 30 || inner_corners_y > 30) return "inner_corners";
   if (!(square_mm > 0.05 && square_mm < 10)) return "square_mm";
   if (!(wall_depth_mm > 1 && wall_depth_mm < 40)) return "wall_depth_mm";
+  if (!(wall_reverberation >= 0 && wall_reverberation <= 1)) return "wall_reverberation";
+  if (!(wall_dropout_fraction >= 0 && wall_dropout_fraction <= 1)) return "wall_dropout_fraction";
+  if (wall_ambiguous_views < 0 || wall_ambiguous_views > single_wall_views) return "wall_ambiguous_views";
+  if (!(wall_max_tilt_deg >= 0 && wall_max_tilt_deg <= 40)) return "wall_max_tilt_deg";
+  if (!(wall_min_distance_mm >= 10 && wall_max_distance_mm >= wall_min_distance_mm && wall_max_distance_mm <= 60)) {
+    return "wall_min_distance_mm";
+  }
   return "";
 }
 
@@ -169,12 +238,14 @@ nlohmann::json write_calibration_recordings(const std::filesystem::path& session
   // Single wall: the probe over a tank whose flat floor lies wall_depth_mm below the
   // pattern; the camera sees the pattern, the ultrasound the floor as a bright line.
   nlohmann::json wall_poses = nlohmann::json::array();
+  std::vector<int> dropout_views, ambiguous_views;
+  std::mt19937 realism(seed * 131u + 11u);
   const double width_mm = o.ultrasound_width * o.ultrasound_spacing_mm;
   const double depth_mm = o.ultrasound_height * o.ultrasound_spacing_mm;
   for (int i = 0; i < o.single_wall_views; ++i) {
     Rigid3 camera_from_pattern, pattern_from_image;
     for (;;) {
-      camera_from_pattern = random_view(rng, 22.0, 29.0, 20.0, 40.0, o);
+      camera_from_pattern = random_view(rng, o.wall_min_distance_mm, o.wall_max_distance_mm, o.wall_max_tilt_deg, 40.0, o);
       if (!all_corners_visible(camera, camera_from_pattern, o)) continue;
       pattern_from_image = camera_from_pattern.inverse() * camera_from_image;
       // The floor must cross the whole image width well inside the depth range.
@@ -190,29 +261,23 @@ nlohmann::json write_calibration_recordings(const std::filesystem::path& session
     }
     write_png(root / "single-wall" / "camera" / name6(i),
               render_pattern(camera, rays, tex, camera_from_pattern.inverse(), seed * 2000ull + static_cast<unsigned>(i)));
-    cv::Mat us(o.ultrasound_height, o.ultrasound_width, CV_8U);
-    const Eigen::Matrix3d R = pattern_from_image.rotation_matrix();
-    for (int r = 0; r < us.rows; ++r) {
-      for (int c = 0; c < us.cols; ++c) {
-        const Eigen::Vector3d p = pattern_from_image * Eigen::Vector3d(c * o.ultrasound_spacing_mm, r * o.ultrasound_spacing_mm, 0);
-        // Specular floor echo: its axial profile is the pulse (0.25 mm sigma), its
-        // strength falls with the beam's angle to the floor normal.
-        const double along_beam = (p.z() - o.wall_depth_mm) / std::max(0.3, R(2, 1));
-        const double incidence = std::pow(std::max(0.0, R(2, 1)), 4.0);
-        double v = 215.0 * incidence * std::exp(-0.5 * std::pow(along_beam / 0.25, 2));
-        v += 60.0 * incidence * std::exp(-0.5 * std::pow((along_beam - o.wall_depth_mm * 0 - 1.2) / 0.5, 2)) *
-             (along_beam > 0 ? 1.0 : 0.0);  // ring-down just behind the floor
-        const std::uint64_t key = (seed * 3000ull + static_cast<std::uint64_t>(i)) * 0x9E3779B97F4A7C15ull +
-                                  static_cast<std::uint64_t>(r * us.cols + c);
-        v += 12.0 + 16.0 * hash_noise(key) + (p.z() > o.wall_depth_mm ? 25.0 : 0.0);
-        us.at<std::uint8_t>(r, c) = static_cast<std::uint8_t>(std::clamp(v, 0.0, 255.0));
-      }
-    }
+    // A separate generator, so that the poses do not depend on the realism options.
+    WallView view;
+    std::uniform_real_distribution<double> uni(0.0, 1.0);
+    view.dropout = uni(realism) < o.wall_dropout_fraction;
+    view.dropout_begin_mm = uni(realism) * 0.75 * width_mm;
+    view.dropout_end_mm = view.dropout_begin_mm + 0.25 * width_mm;
+    view.ambiguous = i >= o.single_wall_views - o.wall_ambiguous_views;
+    if (view.dropout) dropout_views.push_back(i);
+    if (view.ambiguous) ambiguous_views.push_back(i);
+    const cv::Mat us = render_single_wall(pattern_from_image, o, view, seed * 3000ull + static_cast<unsigned>(i));
     write_png(root / "single-wall" / "ultrasound" / name6(i), us);
     wall_poses.push_back(row16(camera_from_pattern.inverse()));
   }
   return {{"checkerboard_T_camera_board", checker_poses},
           {"single_wall_T_pattern_camera", wall_poses},
+          {"single_wall_dropout_views", dropout_views},
+          {"single_wall_ambiguous_views", ambiguous_views},
           {"wall_depth_mm", o.wall_depth_mm},
           {"square_mm", o.square_mm},
           {"T_camera_image", row16(camera_from_image)}};

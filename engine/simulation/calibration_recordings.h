@@ -15,12 +15,27 @@ namespace skinmap::sim {
 
 struct CalibrationOptions {
   int checkerboard_views = 20;
-  int single_wall_views = 30;
+  int single_wall_views = 40;  // the thesis used about 40
   int inner_corners_x = 9, inner_corners_y = 6;
   double square_mm = 0.5;
   double wall_depth_mm = 15.0;
   int ultrasound_width = 300, ultrasound_height = 400;
   double ultrasound_spacing_mm = 0.1;
+  // Single-wall realism: multiplicative speckle (Rayleigh, correlated over a resolution
+  // cell), the floor's reverberation at twice its range (relative amplitude, 0 = none),
+  // the fraction of views where a bubble shadows a quarter of the floor, views with a
+  // second line as bright as the floor (a calibration must reject them), and the
+  // largest tilt of the probe over the floor: small values leave the problem degenerate,
+  // and at 20 degrees the rotation about the lateral axis stays uncertain to ~0.5 deg
+  // with 40 views (bench_us_calibration), hence 30.
+  bool wall_speckle = true;
+  double wall_reverberation = 0.35;
+  double wall_dropout_fraction = 0.25;
+  int wall_ambiguous_views = 0;
+  double wall_max_tilt_deg = 30.0;
+  // Camera-to-pattern distance range over the tank (the probe's height): the spread of
+  // floor depths in the image is what separates elevational tilt from offset.
+  double wall_min_distance_mm = 22.0, wall_max_distance_mm = 29.0;
   std::string check() const;
 };
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <optional>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -13,6 +14,8 @@
 
 namespace skinmap::sim {
 namespace {
+
+constexpr double kPi = 3.14159265358979323846;
 
 // Approximately standard normal: the sum of four uniforms (Irwin-Hall), rescaled.
 inline float gaussian(std::uint64_t key) {
@@ -40,6 +43,55 @@ constexpr double kFilmShininess = 2500.0;
 // cv::COLOR_BayerBG2BGR demosaics: R on even rows and columns, B on odd ones.
 inline int bayer_channel(int x, int y) { return (y & 1) == 0 ? ((x & 1) == 0 ? 2 : 1) : ((x & 1) == 0 ? 1 : 0); }
 
+// The gel is a periodic tile of kGelCells^2 cells of kGelStep mm (41 mm, wider than the
+// view, so no repeat is seen in one frame): it can drift without running off an edge.
+constexpr int kGelCells = 512;
+constexpr double kGelStep = 0.08;
+
+// Low-passes a kGelCells^2 field by a Gaussian of sigma (cells) along u and v,
+// periodically (in the Fourier domain).
+void blur_periodic(cv::Mat& f, double sigma_u, double sigma_v) {
+  cv::Mat spectrum;
+  cv::dft(f, spectrum, cv::DFT_COMPLEX_OUTPUT);
+  const int n = f.rows;
+  for (int y = 0; y < n; ++y) {
+    auto* row = spectrum.ptr<cv::Vec2f>(y);
+    const double fy = (y <= n / 2 ? y : y - n) / static_cast<double>(n);
+    for (int x = 0; x < n; ++x) {
+      const double fx = (x <= n / 2 ? x : x - n) / static_cast<double>(n);
+      const float g = static_cast<float>(
+          std::exp(-2.0 * kPi * kPi * (sigma_u * sigma_u * fx * fx + sigma_v * sigma_v * fy * fy)));
+      row[x] *= g;
+    }
+  }
+  cv::dft(spectrum, f, cv::DFT_INVERSE | cv::DFT_REAL_OUTPUT | cv::DFT_SCALE);
+}
+
+// Periodic central-difference slopes of `z`, scaled to an RMS slope of `rms` per axis.
+void periodic_slopes(const cv::Mat& z, double rms, cv::Mat& su, cv::Mat& sv) {
+  const int n = z.rows;
+  su.create(n, n, CV_32F);
+  sv.create(n, n, CV_32F);
+  double sum2 = 0.0;
+  for (int y = 0; y < n; ++y) {
+    const float* up = z.ptr<float>((y + n - 1) % n);
+    const float* row = z.ptr<float>(y);
+    const float* down = z.ptr<float>((y + 1) % n);
+    float* a = su.ptr<float>(y);
+    float* b = sv.ptr<float>(y);
+    for (int x = 0; x < n; ++x) {
+      a[x] = 0.5f * (row[(x + 1) % n] - row[(x + n - 1) % n]);
+      b[x] = 0.5f * (down[x] - up[x]);
+      sum2 += 0.5 * (static_cast<double>(a[x]) * a[x] + static_cast<double>(b[x]) * b[x]);
+    }
+  }
+  const double norm = rms / std::max(1e-12, std::sqrt(sum2 / (static_cast<double>(n) * n)));
+  su *= norm;
+  sv *= norm;
+}
+
+constexpr double kPi2 = 2.0 * kPi;
+
 }  // namespace
 
 std::string CameraLook::check() const {
@@ -63,6 +115,13 @@ std::string CameraLook::check() const {
   if (!(gel_haze >= 0 && gel_haze < 1)) return "gel_haze";
   if (!(gel_thickness_mm >= 0 && gel_thickness_mm < 10)) return "gel_thickness_mm";
   if (!(gel_streak_slope >= 0 && gel_streak_slope < 1)) return "gel_streak_slope";
+  if (!(gel_drift >= 0 && gel_drift <= 1)) return "gel_drift";
+  if (!(gel_renewal_s > 0.01 && gel_renewal_s < 1e4)) return "gel_renewal_s";
+  if (!(skin_motion_mm >= 0 && skin_motion_mm < 1)) return "skin_motion_mm";
+  if (!(led_beam_exponent >= 0 && led_beam_exponent < 50)) return "led_beam_exponent";
+  if (!(focus_breathing_mm >= 0 && focus_breathing_mm < 5)) return "focus_breathing_mm";
+  if (!(focus_breathing_period_s > 0.05 && focus_breathing_period_s < 1e4)) return "focus_breathing_period_s";
+  if (!(lens_focal_mm > 0.5 && lens_focal_mm < focus_mm - focus_breathing_mm - 0.5)) return "lens_focal_mm";
   return "";
 }
 
@@ -73,6 +132,14 @@ struct CameraRenderer::Node {
   // the terms of (gel normal . half vector) = (a0 + a1 su + a2 sv) / |(1, su, sv)|.
   float lod = 0.0f, shade = 0.0f, glint = 0.0f, a0 = 0.0f, a1 = 0.0f, a2 = 0.0f;
   bool hit = false;
+};
+
+struct CameraRenderer::Moment {
+  double t = 0.0;
+  double gel_du = 0.0, gel_dv = 0.0;  // how far the gel has drifted over the skin, mm
+  float film_a = 1.0f, film_b = 0.0f;  // weights of the film's two ripple realisations
+  double focus_mm = 27.5;
+  double zoom = 1.0;                   // image scale against K (focus breathing)
 };
 
 CameraRenderer::CameraRenderer(const CameraModel& camera, const Surface& surface, const MipTexture& texture,
@@ -98,50 +165,59 @@ CameraRenderer::CameraRenderer(const CameraModel& camera, const Surface& surface
   }
   // Gel, fresh for every visit. Droplets and trapped bubbles (0.15-0.8 mm) are small
   // convex mirrors: each shows the LED as a sharp glint where its slope faces the
-  // camera. The film's free surface is nearly flat with long ripples (2-6 mm): a
-  // mirror whose LED image lies at about twice the working distance, far outside the
-  // depth of field, so it is drawn blurred.
-  gel_step_ = 0.08;
-  const int gw = std::max(4, static_cast<int>(texture.width_mm() / gel_step_));
-  const int gh = std::max(4, static_cast<int>(texture.height_mm() / gel_step_));
+  // camera. Spreading leaves a lumpy surface (~0.3 mm lumps, as viscous gel does not
+  // level out): small irregular highlights, not streaks. The film's free surface is nearly flat with long
+  // ripples (2-6 mm): a mirror whose LED image lies at about twice the working
+  // distance, far outside the depth of field, so it is drawn blurred.
+  gel_step_ = kGelStep;
+  const int n = kGelCells;
   cv::RNG rng(0xC0FFEEull ^ gel_seed);
-  cv::Mat height(gh, gw, CV_32F, cv::Scalar(0));
-  const double area = texture.width_mm() * texture.height_mm();
-  for (int i = 0, n = static_cast<int>(area * 0.12); i < n; ++i) {
-    const double r = rng.uniform(0.15, 0.8) / gel_step_;
-    cv::circle(height, cv::Point(rng.uniform(0, gw), rng.uniform(0, gh)), static_cast<int>(r),
-               cv::Scalar(rng.uniform(0.5, 1.0) * r), cv::FILLED);
+  cv::Mat height(n, n, CV_32F, cv::Scalar(0));
+  const double tile_mm = n * kGelStep;
+  for (int i = 0, count = static_cast<int>(tile_mm * tile_mm * 0.12); i < count; ++i) {
+    const double r = rng.uniform(0.15, 0.8) / kGelStep;
+    const cv::Point c(rng.uniform(0, n), rng.uniform(0, n));
+    const cv::Scalar h(rng.uniform(0.5, 1.0) * r);
+    for (int dy = -n; dy <= n; dy += n)  // drawn wrapped, so the tile is periodic
+      for (int dx = -n; dx <= n; dx += n) cv::circle(height, c + cv::Point(dx, dy), static_cast<int>(r), h, cv::FILLED);
   }
-  cv::GaussianBlur(height, height, cv::Size(0, 0), 0.25 / gel_step_);
-  cv::Mat film_small(std::max(4, static_cast<int>(texture.height_mm() / 1.5)),
-                     std::max(4, static_cast<int>(texture.width_mm() / 1.5)), CV_32F);
-  rng.fill(film_small, cv::RNG::NORMAL, 0.0, 1.0);
-  cv::GaussianBlur(film_small, film_small, cv::Size(0, 0), 1.0);
-  cv::Mat film;
-  cv::resize(film_small, film, height.size(), 0, 0, cv::INTER_CUBIC);
-  auto slopes = [](const cv::Mat& z, double rms, cv::Mat& sx, cv::Mat& sy) {
-    cv::Sobel(z, sx, CV_32F, 1, 0, 3, 1.0 / 8.0);
-    cv::Sobel(z, sy, CV_32F, 0, 1, 3, 1.0 / 8.0);
-    cv::Scalar m, dx, dy;
-    cv::meanStdDev(sx, m, dx);
-    cv::meanStdDev(sy, m, dy);
-    const double norm = rms / std::max(1e-12, std::hypot(dx[0], dy[0]) / std::sqrt(2.0));
-    sx *= norm;
-    sy *= norm;
+  blur_periodic(height, 0.25 / kGelStep, 0.25 / kGelStep);
+  auto noise = [&rng, n](double sigma_u_mm, double sigma_v_mm) {
+    cv::Mat f(n, n, CV_32F);
+    rng.fill(f, cv::RNG::NORMAL, 0.0, 1.0);
+    blur_periodic(f, sigma_u_mm / kGelStep, sigma_v_mm / kGelStep);
+    return f;
   };
-  // Streaks left by spreading along the sweep (u): ~0.15 mm across, ~1.5 mm long.
-  cv::Mat streak_small(gh, std::max(4, static_cast<int>(texture.width_mm() / 0.5)), CV_32F);
-  rng.fill(streak_small, cv::RNG::NORMAL, 0.0, 1.0);
-  cv::GaussianBlur(streak_small, streak_small, cv::Size(0, 0), 3.0, 0.15 / gel_step_);
-  cv::Mat streak, stx, sty;
-  cv::resize(streak_small, streak, height.size(), 0, 0, cv::INTER_CUBIC);
-  std::vector<cv::Mat> ch(4);
-  slopes(height, look.gel_slope, ch[0], ch[1]);
-  slopes(streak, look.gel_streak_slope, stx, sty);
-  ch[0] += stx;
-  ch[1] += sty;
-  slopes(film, look.gel_film_slope, ch[2], ch[3]);
+  const cv::Mat ridges = noise(0.3, 0.3);
+  const cv::Mat film_a = noise(1.5, 1.5), film_b = noise(1.5, 1.5);
+  std::vector<cv::Mat> ch(6);
+  cv::Mat ru, rv;
+  periodic_slopes(height, look.gel_slope, ch[0], ch[1]);
+  periodic_slopes(ridges, look.gel_streak_slope, ru, rv);
+  ch[0] += ru;
+  ch[1] += rv;
+  periodic_slopes(film_a, look.gel_film_slope, ch[2], ch[3]);
+  periodic_slopes(film_b, look.gel_film_slope, ch[4], ch[5]);
   cv::merge(ch, gel_);
+  // Tissue motion: a few travelling waves with random directions, wavelengths and
+  // rates, scaled to the asked RMS displacement. Pulse and breathing move tissue
+  // coherently over far more than the 28 mm field of view (the pulse wave travels at
+  // metres per second), so the wavelengths are 30-120 mm: the skin in view shifts and
+  // stretches by a few tenths of a percent, as measured skin surface strains are,
+  // rather than rippling.
+  double var = 0.0;
+  for (int k = 0; k < 6; ++k) {
+    const double dir = rng.uniform(0.0, kPi2), wavelength = rng.uniform(30.0, 120.0);
+    Mode m{kPi2 / wavelength * std::cos(dir), kPi2 / wavelength * std::sin(dir), kPi2 * rng.uniform(0.2, 1.2),
+           rng.uniform(0.0, kPi2), rng.gaussian(1.0), rng.gaussian(1.0)};
+    var += 0.5 * (m.au * m.au + m.av * m.av);
+    skin_modes_.push_back(m);
+  }
+  for (Mode& m : skin_modes_) {
+    m.au *= look.skin_motion_mm / std::sqrt(std::max(var, 1e-12));
+    m.av *= look.skin_motion_mm / std::sqrt(std::max(var, 1e-12));
+  }
+  breathing_phase_ = rng.uniform(0.0, kPi2);
   // Lobes below these cosines are < 1e-5 of their peak: pow is skipped there.
   glint_cutoff_ = std::exp(std::log(1e-5) / look.gel_shininess);
   film_cutoff_ = std::exp(std::log(1e-5) / kFilmShininess);
@@ -169,7 +245,15 @@ double CameraRenderer::exposure_ms(int exposure_level) const {
 }
 
 bool CameraRenderer::trace(const Eigen::Matrix3d& R, const Eigen::Vector3d& C, const Eigen::Vector3d& led,
-                           const Eigen::Vector3d& dc, double pix_angle, double vignette, Node& node) const {
+                           const Moment& m, const Eigen::Vector3d& dc_k, double pix_angle, double vignette,
+                           Node& node) const {
+  // Focus breathing scales the image about the principal point: a pixel sees the ray
+  // K would give a point 1/zoom as far out.
+  Eigen::Vector3d dc = dc_k;
+  if (m.zoom != 1.0) {
+    dc = Eigen::Vector3d(dc_k.x() / m.zoom, dc_k.y() / m.zoom, dc_k.z()).normalized();
+    pix_angle /= m.zoom;
+  }
   const Eigen::Vector3d d = R * dc;
   const auto hit = surface_.intersect(C, d);
   node.hit = hit.has_value();
@@ -183,16 +267,24 @@ bool CameraRenderer::trace(const Eigen::Matrix3d& R, const Eigen::Vector3d& C, c
   // Filter width on the skin: the pixel's footprint, the defocus circle of confusion
   // (thin lens: A |z - z_f| / z_f on the object side) and lens blur.
   const double fp = t * pix_angle / cos_view;
-  const double coc = look_.aperture_mm * std::abs(depth - look_.focus_mm) / look_.focus_mm;
+  const double coc = look_.aperture_mm * std::abs(depth - m.focus_mm) / m.focus_mm;
   const double lens = look_.lens_blur_px / camera_.fx() * depth;
   const double filter = std::sqrt(fp * fp + coc * coc + lens * lens);
-  node.u = uv.x();
-  node.v = uv.y();
+  // The skin seen here has been carried by the tissue's motion from (u, v) - s: the
+  // texture is read there, while the gel (not part of the tissue) stays at (u, v).
+  double su = 0.0, sv = 0.0;
+  for (const Mode& w : skin_modes_) {
+    const double a = std::sin(w.ku * uv.x() + w.kv * uv.y() + w.omega * m.t + w.phase);
+    su += w.au * a;
+    sv += w.av * a;
+  }
+  node.u = uv.x() - su;
+  node.v = uv.y() - sv;
   const Eigen::Vector3d tu = surface_.tangent_u(uv.x(), uv.y());
   const Eigen::Vector3d tv = n.cross(tu);
   const double along = look_.gel_thickness_mm / std::max(0.15, std::abs(n.dot(d)) / d.norm()) / d.norm();
-  node.eu = static_cast<float>(-along * tu.dot(d));
-  node.ev = static_cast<float>(-along * tv.dot(d));
+  node.eu = static_cast<float>(-along * tu.dot(d) + su - m.gel_du);
+  node.ev = static_cast<float>(-along * tv.dot(d) + sv - m.gel_dv);
   node.lod = static_cast<float>(std::log2(filter / texture_.texel_mm()));
   // Probe LED: Lambertian irradiance with inverse-square fall-off, plus the housing's
   // diffuse light.
@@ -201,8 +293,10 @@ bool CameraRenderer::trace(const Eigen::Matrix3d& R, const Eigen::Vector3d& C, c
   l /= std::sqrt(r2);
   const double nominal2 = look_.focus_mm * look_.focus_mm;
   const double lambert = std::max(0.0, -n.dot(l));
-  node.shade = static_cast<float>((look_.led_power * lambert * nominal2 / r2 + look_.ambient) * vignette);
-  node.glint = static_cast<float>(look_.led_power * nominal2 / r2 * vignette);
+  const double off_axis = std::max(0.0, -l.dot(R.col(2)));  // cosine from the LED's axis (the camera's)
+  const double beam = look_.led_power * std::pow(off_axis, look_.led_beam_exponent) * nominal2 / r2;
+  node.shade = static_cast<float>((beam * lambert + look_.ambient) * vignette);
+  node.glint = static_cast<float>(beam * vignette);
   const Eigen::Vector3d half = (l - d).normalized();
   node.a0 = static_cast<float>(-n.dot(half));
   node.a1 = static_cast<float>(-tu.dot(half));
@@ -210,15 +304,20 @@ bool CameraRenderer::trace(const Eigen::Matrix3d& R, const Eigen::Vector3d& C, c
   return true;
 }
 
-void CameraRenderer::shade(const Node& n, float* bgr, float& film_glint) const {
-  // The gel surface where this pixel's ray crosses it, bilinearly.
-  const double gu = std::clamp((n.u + n.eu - texture_.u0()) / gel_step_ - 0.5, 0.0, gel_.cols - 1.001);
-  const double gv = std::clamp((n.v + n.ev - texture_.v0()) / gel_step_ - 0.5, 0.0, gel_.rows - 1.001);
-  const int gi = static_cast<int>(gu), gj = static_cast<int>(gv);
-  const float fa = static_cast<float>(gu - gi), fb = static_cast<float>(gv - gj);
-  const cv::Vec4f* g0 = gel_.ptr<cv::Vec4f>(gj) + gi;
-  const cv::Vec4f* g1 = gel_.ptr<cv::Vec4f>(gj + 1) + gi;
-  const cv::Vec4f s = (g0[0] * (1 - fa) + g0[1] * fa) * (1 - fb) + (g1[0] * (1 - fa) + g1[1] * fa) * fb;
+void CameraRenderer::shade(const Node& n, const Moment& m, float* bgr, float& film_glint) const {
+  // The gel surface where this pixel's ray crosses it, bilinearly on the periodic tile.
+  using Vec6f = cv::Vec<float, 6>;
+  const double gu = (n.u + n.eu) / gel_step_ - 0.5, gv = (n.v + n.ev) / gel_step_ - 0.5;
+  const int fu = cvFloor(gu), fv = cvFloor(gv);
+  constexpr int kMask = kGelCells - 1;
+  const int gi = fu & kMask, gj = fv & kMask;
+  const int gi1 = (gi + 1) & kMask, gj1 = (gj + 1) & kMask;
+  const float fa = static_cast<float>(gu - fu), fb = static_cast<float>(gv - fv);
+  const Vec6f* g0 = gel_.ptr<Vec6f>(gj);
+  const Vec6f* g1 = gel_.ptr<Vec6f>(gj1);
+  const Vec6f q = (g0[gi] * (1 - fa) + g0[gi1] * fa) * (1 - fb) + (g1[gi] * (1 - fa) + g1[gi1] * fa) * fb;
+  // Droplets and ridges (0, 1); the film's ripples as they are re-forming (2, 3).
+  const cv::Vec4f s(q[0], q[1], m.film_a * q[2] + m.film_b * q[4], m.film_a * q[3] + m.film_b * q[5]);
   // Refraction at that surface (gel index 1.336) shifts the skin point seen.
   const float k = static_cast<float>(look_.gel_thickness_mm * (1.0 - 1.0 / 1.336));
   float albedo[3];
@@ -241,7 +340,38 @@ void CameraRenderer::shade(const Node& n, float* bgr, float& film_glint) const {
   for (int c = 0; c < 3; ++c) bgr[c] = albedo[c] * n.shade + veil;
 }
 
-void CameraRenderer::render_radiance(const Rigid3& world_from_camera, cv::Mat& diffuse, cv::Mat& film) const {
+CameraRenderer::Moment CameraRenderer::moment(const Rigid3& world_from_camera, double t,
+                                              const std::function<Rigid3(double)>& pose_at) const {
+  Moment m;
+  m.t = t;
+  // Two ripple realisations in quadrature keep the film's statistics while it changes.
+  const double phase = t / look_.gel_renewal_s;
+  m.film_a = static_cast<float>(std::cos(phase));
+  m.film_b = static_cast<float>(std::sin(phase));
+  m.focus_mm = look_.focus_mm +
+               look_.focus_breathing_mm * std::sin(kPi2 * t / look_.focus_breathing_period_s + breathing_phase_);
+  // Thin lens: the image distance that focuses at u is f u / (u - f); the image scale
+  // of the skin is proportional to it.
+  const double f = look_.lens_focal_mm;
+  m.zoom = (f * m.focus_mm / (m.focus_mm - f)) / (f * look_.focus_mm / (look_.focus_mm - f));
+  if (pose_at && look_.gel_drift > 0.0) {
+    auto centre_uv = [this](const Rigid3& pose) -> std::optional<Eigen::Vector2d> {
+      const Eigen::Vector3d axis = pose.rotate(Eigen::Vector3d::UnitZ());
+      const auto hit = surface_.intersect(pose.translation, axis);
+      if (!hit) return std::nullopt;
+      return surface_.uv(pose.translation + *hit * axis);
+    };
+    const auto now = centre_uv(world_from_camera), start = centre_uv(pose_at(0.0));
+    if (now && start) {
+      m.gel_du = look_.gel_drift * (now->x() - start->x());
+      m.gel_dv = look_.gel_drift * (now->y() - start->y());
+    }
+  }
+  return m;
+}
+
+void CameraRenderer::render_radiance(const Rigid3& world_from_camera, const Moment& m, cv::Mat& diffuse,
+                                     cv::Mat& film) const {
   const int w = camera_.width(), h = camera_.height();
   diffuse.create(h, w, CV_32FC3);
   film.create(h, w, CV_32F);
@@ -253,8 +383,8 @@ void CameraRenderer::render_radiance(const Rigid3& world_from_camera, cv::Mat& d
     for (int j = rows.start; j < rows.end; ++j) {
       for (int i = 0; i < nodes_x_; ++i) {
         const cv::Vec3d r = rays_.at<cv::Vec3d>(j, i);
-        trace(R, C, led, Eigen::Vector3d(r[0], r[1], r[2]), node_angle_.at<double>(j, i), node_vig_.at<double>(j, i),
-              nodes[static_cast<std::size_t>(j * nodes_x_ + i)]);
+        trace(R, C, led, m, Eigen::Vector3d(r[0], r[1], r[2]), node_angle_.at<double>(j, i),
+              node_vig_.at<double>(j, i), nodes[static_cast<std::size_t>(j * nodes_x_ + i)]);
       }
     }
   });
@@ -279,7 +409,7 @@ void CameraRenderer::render_radiance(const Rigid3& world_from_camera, cv::Mat& d
               // Near the surface's silhouette: trace this pixel itself.
               double pa = 0.0, vg = 0.0;
               const Eigen::Vector3d dc = ray(x, y, &pa, &vg);
-              if (!trace(R, C, led, dc, pa, vg, n)) {
+              if (!trace(R, C, led, m, dc, pa, vg, n)) {
                 o[x] = cv::Vec3f(0, 0, 0);
                 fo[x] = 0.0f;
                 continue;
@@ -298,7 +428,7 @@ void CameraRenderer::render_radiance(const Rigid3& world_from_camera, cv::Mat& d
               n.eu = w00 * n00->eu + w10 * n10->eu + w01 * n01->eu + w11 * n11->eu;
               n.ev = w00 * n00->ev + w10 * n10->ev + w01 * n01->ev + w11 * n11->ev;
             }
-            shade(n, &o[x][0], fo[x]);
+            shade(n, m, &o[x][0], fo[x]);
           }
         }
       }
@@ -308,9 +438,10 @@ void CameraRenderer::render_radiance(const Rigid3& world_from_camera, cv::Mat& d
   if (film_defocus_px_ > 0.3) cv::GaussianBlur(film, film, cv::Size(0, 0), film_defocus_px_);
 }
 
-cv::Mat CameraRenderer::radiance(const Rigid3& world_from_camera) const {
+cv::Mat CameraRenderer::radiance(const Rigid3& world_from_camera, double t,
+                                 const std::function<Rigid3(double)>& pose_at) const {
   cv::Mat diffuse, film;
-  render_radiance(world_from_camera, diffuse, film);
+  render_radiance(world_from_camera, moment(world_from_camera, t, pose_at), diffuse, film);
   cv::Mat film3;
   cv::cvtColor(film, film3, cv::COLOR_GRAY2BGR);
   return diffuse + film3;
@@ -322,8 +453,15 @@ cv::Mat CameraRenderer::render(const std::function<Rigid3(double)>& pose_at, dou
     throw Error(ErrorKind::kInvalidArgument, "render a camera frame", "exposure_level", "it must be 0 or 1..4");
   }
   const Rigid3 pose = pose_at(t);
-  cv::Mat rad, film;
-  render_radiance(pose, rad, film);
+  // Per-thread scratch: fresh multi-megabyte buffers every frame cost more in page
+  // faults than the arithmetic that fills them.
+  // (Local references: worker threads must use this thread's buffers, not their own.)
+  struct Scratch {
+    cv::Mat rad, film, raw, rgb16;
+  };
+  thread_local Scratch scratch;
+  cv::Mat &rad = scratch.rad, &film = scratch.film, &raw = scratch.raw, &rgb16 = scratch.rgb16;
+  render_radiance(pose, moment(pose, t, pose_at), rad, film);
   // Motion blur: the image motion of the view centre over the exposure, as a line PSF
   // (bilinear taps along the segment). The film glint is left out: its defocus blur
   // is several times wider than the motion.
@@ -378,7 +516,7 @@ cv::Mat CameraRenderer::render(const std::function<Rigid3(double)>& pose_at, dou
   }
   const float adc = 4095.0f / static_cast<float>(look_.full_well_e);
   const float read2 = static_cast<float>(look_.read_noise_e * look_.read_noise_e);
-  cv::Mat raw(h, w, CV_16U);
+  raw.create(h, w, CV_16U);
   cv::parallel_for_(cv::Range(0, h), [&](const cv::Range& rows) {
     std::vector<const cv::Vec3f*> lines(taps.size());
     for (int y = rows.start; y < rows.end; ++y) {
@@ -397,7 +535,6 @@ cv::Mat CameraRenderer::render(const std::function<Rigid3(double)>& pose_at, dou
       }
     }
   });
-  cv::Mat rgb16;
   cv::demosaicing(raw, rgb16, cv::COLOR_BayerBG2BGR);
   static const std::array<std::uint8_t, 4096> kGamma = gamma_table();
   cv::Mat out(h, w, CV_8UC3);

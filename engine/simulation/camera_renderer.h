@@ -49,14 +49,35 @@ struct CameraLook {
   double gel_film_specular = 0.6;  // reflection of the LED in the film's free surface
   double gel_film_slope = 0.02;    // RMS slope of the film's long ripples
   double gel_haze = 0.02;          // light back-scattered inside the film (a veil)
-  // Viscous gel keeps streaks from spreading (water and oil level out, which is why
-  // the thesis finds them optically better, 3.2): the skin is seen through a rippled
+  // Viscous gel does not level out after spreading (water and oil do, which is why
+  // the thesis finds them optically better, 3.2): the skin is seen through a lumpy
   // refracting surface, displaced by about thickness (1 - 1/n) slope, and the ray
   // from a skin point leaves the gel elsewhere for each view, so the displacement
   // differs between frames.
   double gel_thickness_mm = 1.0;
-  double gel_streak_slope = 0.15;  // RMS slope of the spreading streaks (along u)
+  double gel_streak_slope = 0.15;  // RMS slope of the spreading's lumps (~0.3 mm); name kept
   double vignetting = 0.35;        // extra radial fall-off at the image corner
+  // What changes between two views of the same skin on a real probe (thesis 3.2 finds
+  // only 35-45% of SIFT matches consistent 5 mm apart), each physical and measurable:
+  // The gel in view is pushed aside by the sliding probe's housing: its droplets,
+  // bubbles and ridges drift over the skin at this fraction of the probe's speed, so
+  // their glints and the refraction they cause move against the skin texture.
+  double gel_drift = 0.15;
+  // The film's free surface re-forms as the gel is squeezed and spread: its ripples
+  // decorrelate over about this time (s), moving the LED's reflections.
+  double gel_renewal_s = 1.5;
+  // Tissue under the skin moves with pulse, breathing and muscle tone: a smooth
+  // displacement of the skin (RMS, mm) over wavelengths of 30-120 mm at 0.2-1.2 Hz.
+  double skin_motion_mm = 0.04;
+  // The LED's beam: radiant intensity cos^m of the angle off its axis (m = 1 is a
+  // bare Lambertian die; lensed LEDs are narrower), so the light pool moves with the probe.
+  double led_beam_exponent = 2.0;
+  // Focus breathing: the webcam's focus hunts around focus_mm by this amplitude (mm)
+  // over this period (s) as the distance to the skin changes; with the lens's focal
+  // length the image scale changes with it (thin lens), which a fixed K cannot model.
+  double focus_breathing_mm = 0.5;
+  double focus_breathing_period_s = 3.0;
+  double lens_focal_mm = 3.6;
   std::string check() const;       // first bad field, or ""
 };
 
@@ -74,16 +95,20 @@ class CameraRenderer {
   cv::Mat render(const std::function<Rigid3(double)>& pose_at, double t, std::uint64_t noise_seed,
                  int exposure_level = 0) const;
 
-  // Noise-free linear radiance (CV_32FC3, ~[0, 1]) of the view from `world_from_camera`,
-  // without motion blur: what render() integrates.
-  cv::Mat radiance(const Rigid3& world_from_camera) const;
+  // Noise-free linear radiance (CV_32FC3, ~[0, 1]) of the view from `world_from_camera`
+  // at time `t` (gel, tissue and focus state), without motion blur: what render()
+  // integrates. The gel's drift is measured from where `pose_at(0)` views.
+  cv::Mat radiance(const Rigid3& world_from_camera, double t = 0.0,
+                   const std::function<Rigid3(double)>& pose_at = nullptr) const;
 
   double exposure_ms(int exposure_level = 0) const;
 
  private:
   // The view's diffuse radiance with droplet glints (CV_32FC3) and the film's blurred
   // LED reflection (CV_32F, white), before motion blur and the sensor.
-  void render_radiance(const Rigid3& world_from_camera, cv::Mat& diffuse, cv::Mat& film) const;
+  struct Moment;  // the time-varying state of one frame
+  Moment moment(const Rigid3& world_from_camera, double t, const std::function<Rigid3(double)>& pose_at) const;
+  void render_radiance(const Rigid3& world_from_camera, const Moment& m, cv::Mat& diffuse, cv::Mat& film) const;
 
   const CameraModel camera_;
   const Surface& surface_;
@@ -92,16 +117,23 @@ class CameraRenderer {
   struct Node;
   static constexpr int kCell = 8;
   // Exact geometry of one ray: false when it misses the surface.
-  bool trace(const Eigen::Matrix3d& R, const Eigen::Vector3d& C, const Eigen::Vector3d& led,
+  bool trace(const Eigen::Matrix3d& R, const Eigen::Vector3d& C, const Eigen::Vector3d& led, const Moment& m,
              const Eigen::Vector3d& dc, double pix_angle, double vignette, Node& node) const;
-  void shade(const Node& n, float* bgr, float& film_glint) const;
+  void shade(const Node& n, const Moment& m, float* bgr, float& film_glint) const;
   Eigen::Vector3d ray(double x, double y, double* pix_angle, double* vignette) const;
 
   cv::Mat rays_;        // CV_64FC3 unit rays at the grid nodes
   cv::Mat node_angle_;  // CV_64F angle subtended by a pixel at the nodes, rad
   cv::Mat node_vig_;    // CV_64F vignetting at the nodes
   int nodes_x_ = 0, nodes_y_ = 0;
-  cv::Mat gel_;         // CV_32FC4 slopes in (u, v): droplets and streaks (0, 1), film (2, 3)
+  // Gel slopes in (u, v), CV_32FC(6): droplets and ridges (0, 1), and two independent
+  // realisations of the film's ripples (2, 3) and (4, 5) that it blends over time.
+  cv::Mat gel_;
+  struct Mode {  // one travelling component of the tissue's motion
+    double ku, kv, omega, phase, au, av;
+  };
+  std::vector<Mode> skin_modes_;
+  double breathing_phase_ = 0.0;
   double gel_step_ = 0.1;
   double glint_cutoff_ = 0.97, film_cutoff_ = 0.99;
   double film_defocus_px_ = 0.0;  // blur sigma of the LED's virtual image in the film

@@ -23,6 +23,11 @@ MipTexture::MipTexture(cv::Mat base, double u0, double v0, double texel_mm) : u0
     cv::resize(even, next, cv::Size(even.cols / 2, even.rows / 2), 0, 0, cv::INTER_AREA);
     levels_.push_back(next);
   }
+  for (std::size_t i = 0; i < levels_.size(); ++i) {
+    const cv::Mat& m = levels_[i];
+    fast_.push_back({m.data, m.step[0], m.channels(), static_cast<float>(m.cols - 1.0001),
+                     static_cast<float>(m.rows - 1.0001), 1.0 / (texel_mm * static_cast<double>(1 << i))});
+  }
 }
 
 std::size_t MipTexture::bytes() const {
@@ -32,19 +37,20 @@ std::size_t MipTexture::bytes() const {
 }
 
 void MipTexture::sample_level(int level, double u, double v, float* out) const {
-  const cv::Mat& m = levels_[static_cast<std::size_t>(level)];
-  const double size = texel_ * static_cast<double>(1 << level);
-  const double fx = std::clamp((u - u0_) / size - 0.5, 0.0, m.cols - 1.0001);
-  const double fy = std::clamp((v - v0_) / size - 0.5, 0.0, m.rows - 1.0001);
+  const Level& l = fast_[static_cast<std::size_t>(level)];
+  const float fx = std::clamp(static_cast<float>((u - u0_) * l.inv_size) - 0.5f, 0.0f, l.max_x);
+  const float fy = std::clamp(static_cast<float>((v - v0_) * l.inv_size) - 0.5f, 0.0f, l.max_y);
   const int i = static_cast<int>(fx), j = static_cast<int>(fy);
-  const float a = static_cast<float>(fx - i), b = static_cast<float>(fy - j);
-  const int c = m.channels();
-  const auto* r0 = m.ptr<std::uint16_t>(j) + i * c;
-  const auto* r1 = m.ptr<std::uint16_t>(j + 1) + i * c;
-  const float w00 = (1 - a) * (1 - b), w01 = a * (1 - b), w10 = (1 - a) * b, w11 = a * b;
+  const float a = fx - static_cast<float>(i), b = fy - static_cast<float>(j);
+  const int c = l.channels;
+  const auto* r0 = reinterpret_cast<const std::uint16_t*>(l.data + static_cast<std::size_t>(j) * l.step) + i * c;
+  const auto* r1 = reinterpret_cast<const std::uint16_t*>(reinterpret_cast<const std::uint8_t*>(r0) + l.step);
   constexpr float kScale = 1.0f / 65535.0f;
+  const float w00 = (1 - a) * (1 - b) * kScale, w01 = a * (1 - b) * kScale, w10 = (1 - a) * b * kScale,
+              w11 = a * b * kScale;
   for (int k = 0; k < c; ++k) {
-    out[k] = kScale * (w00 * r0[k] + w01 * r0[c + k] + w10 * r1[k] + w11 * r1[c + k]);
+    out[k] = w00 * static_cast<float>(r0[k]) + w01 * static_cast<float>(r0[c + k]) + w10 * static_cast<float>(r1[k]) +
+             w11 * static_cast<float>(r1[c + k]);
   }
 }
 
@@ -58,7 +64,7 @@ void MipTexture::sample_lod(double u, double v, float lod, float* out) const {
     sample_level(top, u, v, out);
     return;
   }
-  const int l0 = static_cast<int>(lod);
+  const int l0 = std::max(0, static_cast<int>(lod));
   const float f = lod - static_cast<float>(l0);
   if (f < 1e-3f) {
     sample_level(l0, u, v, out);

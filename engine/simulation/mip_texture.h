@@ -41,6 +41,15 @@ class MipTexture {
   void sample_level(int level, double u, double v, float* out) const;
 
   std::vector<cv::Mat> levels_;
+  // What sampling needs of each level, unpacked from its cv::Mat.
+  struct Level {
+    const std::uint8_t* data;
+    std::size_t step;
+    int channels;
+    float max_x, max_y;  // largest texel coordinate with a right/lower neighbour
+    double inv_size;     // texels per mm
+  };
+  std::vector<Level> fast_;
   double u0_ = 0.0, v0_ = 0.0, texel_ = 0.05;
 };
 

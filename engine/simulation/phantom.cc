@@ -77,6 +77,9 @@ Phantom::Tile Phantom::make_tile(int n, unsigned seed) {
     for (float& v : k) v = static_cast<float>(v / sum);
     const std::size_t stride = strides[axis];
     cv::parallel_for_(cv::Range(0, n * n), [&](const cv::Range& lines) {
+      // One periodic line at a time, padded by its own wrap-around, so the filter's
+      // inner loop is a plain dot product.
+      std::vector<std::complex<float>> line_in(static_cast<std::size_t>(n + 2 * radius));
       for (int line = lines.start; line < lines.end; ++line) {
         // Line `line` enumerates the two other coordinates.
         const int a = line % n, b = line / n;
@@ -84,28 +87,34 @@ Phantom::Tile Phantom::make_tile(int n, unsigned seed) {
         if (axis == 0) base = static_cast<std::size_t>(a) * strides[1] + static_cast<std::size_t>(b) * strides[2];
         if (axis == 1) base = static_cast<std::size_t>(a) * strides[0] + static_cast<std::size_t>(b) * strides[2];
         if (axis == 2) base = static_cast<std::size_t>(a) * strides[0] + static_cast<std::size_t>(b) * strides[1];
+        for (int i = -radius; i < n + radius; ++i) {
+          line_in[static_cast<std::size_t>(i + radius)] = field[base + static_cast<std::size_t>((i + n) % n) * stride];
+        }
         for (int i = 0; i < n; ++i) {
-          std::complex<float> acc = 0;
-          for (int j = -radius; j <= radius; ++j) {
-            const int idx = ((i + j) % n + n) % n;
-            acc += k[static_cast<std::size_t>(j + radius)] * field[base + static_cast<std::size_t>(idx) * stride];
+          const std::complex<float>* in = &line_in[static_cast<std::size_t>(i)];
+          float re = 0.0f, im = 0.0f;
+          for (int j = 0; j <= 2 * radius; ++j) {
+            re += k[static_cast<std::size_t>(j)] * in[j].real();
+            im += k[static_cast<std::size_t>(j)] * in[j].imag();
           }
-          tmp[base + static_cast<std::size_t>(i) * stride] = acc;
+          // The last pass (along z) writes each line where the stored layout wants it.
+          const std::size_t to = axis == 2 ? (static_cast<std::size_t>(a) * static_cast<std::size_t>(n) +
+                                              static_cast<std::size_t>(b)) * static_cast<std::size_t>(n) +
+                                                 static_cast<std::size_t>(i)
+                                           : base + static_cast<std::size_t>(i) * stride;
+          tmp[to] = {re, im};
         }
       }
     });
     field.swap(tmp);
   }
+  // Now stored with z (axial, down an image column) fastest: a renderer walking down
+  // scan lines then reads memory sequentially instead of one 128 KB plane apart per pixel.
   double power = 0;
   for (const auto& v : field) power += std::norm(v);
   const float scale = static_cast<float>(1.0 / std::sqrt(power / static_cast<double>(total)));
-  // Stored with z (axial, down an image column) fastest: a renderer walking down scan
-  // lines then reads memory sequentially instead of one 128 KB plane apart per pixel.
-  const std::size_t nn = static_cast<std::size_t>(n);
-  for (std::size_t z = 0; z < nn; ++z)
-    for (std::size_t y = 0; y < nn; ++y)
-      for (std::size_t x = 0; x < nn; ++x) tmp[(x * nn + y) * nn + z] = field[(z * nn + y) * nn + x] * scale;
-  t.data = std::move(tmp);
+  for (auto& v : field) v *= scale;
+  t.data = std::move(field);
   return t;
 }
 
@@ -113,13 +122,14 @@ std::complex<float> Phantom::Tile::sample(double fx, double fy, double fz) const
   // Wrapping by floor in floating point: integer modulo per axis cost more than the
   // rest of the interpolation.
   const double period = n, inv = 1.0 / n;
+  // (cvFloor: std::floor is a library call without SSE4.1, six of them per sample.)
   auto wrap = [&](double v, std::size_t& i0, std::size_t& i1) {
-    const double w = v - period * std::floor(v * inv);
+    const double w = v - period * cvFloor(v * inv);
     std::size_t i = static_cast<std::size_t>(w);
     if (i >= static_cast<std::size_t>(n)) i = 0;  // w == period after rounding
     i0 = i;
     i1 = i + 1 == static_cast<std::size_t>(n) ? 0 : i + 1;
-    return static_cast<float>(w - std::floor(w));
+    return static_cast<float>(w - static_cast<double>(static_cast<std::size_t>(w)));
   };
   std::size_t x0, x1, y0, y1, z0, z1;
   const float ax = wrap(fx, x0, x1), ay = wrap(fy, y0, y1), az = wrap(fz, z0, z1);

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <future>
 #include <cmath>
+#include <optional>
 #include <random>
 
 #include <opencv2/imgproc.hpp>
@@ -27,6 +28,44 @@ unsigned visit_seed(std::uint32_t seed, int visit) {
   x *= 0xbf58476d1ce4e5b9ull;
   x ^= x >> 32;
   return static_cast<unsigned>(x);
+}
+
+// Skin (u, v) bounds of everything the camera sees over the path: the image border's
+// rays at every frame and half a frame interval either side, widened by what reaches a
+// pixel from beside its ray (gel refraction, defocus and scattering blur, hairs).
+std::optional<TextureRegion> seen_region(const CameraModel& camera, const Surface& surface, const Trajectory& path) {
+  std::vector<Eigen::Vector3d> rays;
+  constexpr int kSteps = 8;
+  for (int k = 0; k <= kSteps; ++k) {
+    const double fx = (camera.width() - 1.0) * k / kSteps, fy = (camera.height() - 1.0) * k / kSteps;
+    for (const Eigen::Vector2d& px : {Eigen::Vector2d(fx, 0), Eigen::Vector2d(fx, camera.height() - 1.0),
+                                      Eigen::Vector2d(0, fy), Eigen::Vector2d(camera.width() - 1.0, fy)}) {
+      rays.push_back(camera.unproject(px));
+    }
+  }
+  TextureRegion r{1e18, 1e18, -1e18, -1e18};
+  bool any = false;
+  const std::vector<double>& times = path.frame_times();
+  for (std::size_t i = 0; i < times.size(); ++i) {
+    const double dt = i + 1 < times.size() ? times[i + 1] - times[i] : 0.1;
+    for (const double t : {times[i] - dt / 2, times[i], times[i] + dt / 2}) {
+      const Rigid3 pose = path.world_from_camera(t);
+      for (const Eigen::Vector3d& ray : rays) {
+        const Eigen::Vector3d d = pose.rotate(ray);
+        const auto hit = surface.intersect(pose.translation, d);
+        if (!hit) continue;
+        const Eigen::Vector2d uv = surface.uv(pose.translation + *hit * d);
+        r.u0 = std::min(r.u0, uv.x());
+        r.v0 = std::min(r.v0, uv.y());
+        r.u1 = std::max(r.u1, uv.x());
+        r.v1 = std::max(r.v1, uv.y());
+        any = true;
+      }
+    }
+  }
+  if (!any) return std::nullopt;
+  constexpr double kMargin = 3.0;
+  return TextureRegion{r.u0 - kMargin, r.v0 - kMargin, r.u1 + kMargin, r.v1 + kMargin};
 }
 
 std::string iso_date(int visit) {
@@ -98,8 +137,6 @@ SimulatedScene::SimulatedScene(const SimulationOptions& options)
         Eigen::Vector2d(options.path.start_uv.x() + options.path.length_mm / 2.0, options.path.start_uv.y()),
         options.seed);
   });
-  texture_ = make_skin_texture(options.texture, region, options.seed, options_.marker ? &marker_ : nullptr);
-  phantom_ = phantom.get();
 
   // The visit: its own path start, heading, exposure, lighting and gel.
   TrajectoryOptions path = options.path;
@@ -121,6 +158,12 @@ SimulatedScene::SimulatedScene(const SimulationOptions& options)
   const Eigen::Vector3d contact =
       camera_from_image_ * Eigen::Vector3d((options.ultrasound.width - 1) * options.ultrasound.spacing_mm / 2.0, 0, 0);
   trajectory_ = std::make_unique<Trajectory>(path, *surface_, contact, visit_seed_);
+  // The skin is position-defined (make_skin_texture), so only what this visit's camera
+  // sees needs making (the patient's whole region if no view meets the surface).
+  const std::optional<TextureRegion> seen = seen_region(camera_, *surface_, *trajectory_);
+  texture_ = make_skin_texture(options.texture, seen.value_or(region), options.seed,
+                               options_.marker ? &marker_ : nullptr);
+  phantom_ = phantom.get();
   camera_renderer_ = std::make_unique<CameraRenderer>(camera_, *surface_, texture_, look_, visit_seed_);
   ultrasound_renderer_ = std::make_unique<UltrasoundRenderer>(*phantom_, options.ultrasound);
 }

@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "engine/core/error.h"
+#include "engine/simulation/counter_hash.h"
 
 namespace skinmap::sim {
 namespace {
@@ -26,18 +27,123 @@ const std::array<float, 4> kToneMelanin = {0.45f, 1.0f, 1.9f, 3.2f};
 // Relative absorption of a melanin change per channel (B, G, R).
 const cv::Vec3f kMelanin(1.35f, 1.1f, 0.65f);
 const cv::Vec3f kHaemoglobin(0.5f, 1.2f, 0.15f);
+// Diffusion length in the dermis per channel (B, G, R) relative to red's: shorter
+// wavelengths are absorbed (blood, melanin) before they travel far.
+constexpr float kScatterRelative[3] = {0.3f, 0.5f, 1.0f};
 
-// Zero-mean, unit-variance noise correlated over about `scale_mm`.
-cv::Mat octave(cv::RNG& rng, cv::Size size, double texel_mm, double scale_mm) {
-  const int w = std::max(2, static_cast<int>(size.width * texel_mm / scale_mm) + 3);
-  const int h = std::max(2, static_cast<int>(size.height * texel_mm / scale_mm) + 3);
-  cv::Mat small(h, w, CV_32F);
-  rng.fill(small, cv::RNG::NORMAL, 0.0, 1.0);
-  cv::Mat big;
-  cv::resize(small, big, size, 0, 0, cv::INTER_CUBIC);
-  cv::Scalar mean, sd;
-  cv::meanStdDev(big, mean, sd);
-  big = (big - mean[0]) / std::max(sd[0], 1e-6);
+// Position-defined randomness: every random quantity of the skin is a hash of the
+// patient seed, a salt naming the quantity, and integer coordinates (a lattice node or
+// a cell) in absolute skin millimetres. Any region of the skin can then be made on its
+// own and agrees texel for texel with any other region made for the same patient, so
+// a visit only makes the skin its camera can see.
+class SkinHash {
+ public:
+  explicit SkinHash(unsigned seed) : seed_(counter_hash(0x5EEDull ^ seed)) {}
+  std::uint64_t operator()(std::uint64_t salt, std::int64_t i, std::int64_t j = 0, std::int64_t k = 0) const {
+    std::uint64_t h = counter_hash(seed_ ^ (salt * 0x9E3779B97F4A7C15ull));
+    h = counter_hash(h ^ static_cast<std::uint64_t>(i));
+    h = counter_hash(h ^ static_cast<std::uint64_t>(j) * 0xD6E8FEB86659FD93ull);
+    return counter_hash(h ^ static_cast<std::uint64_t>(k) * 0xA0761D6478BD642Full);
+  }
+  double uniform(std::uint64_t salt, std::int64_t i, std::int64_t j = 0, std::int64_t k = 0) const {
+    return static_cast<double>((*this)(salt, i, j, k) >> 11) * (1.0 / 9007199254740992.0);
+  }
+  // Approximately standard normal (Irwin-Hall of four 16-bit uniforms).
+  float normal(std::uint64_t salt, std::int64_t i, std::int64_t j) const {
+    const std::uint64_t h = (*this)(salt, i, j);
+    float s = 0.0f;
+    for (int b = 0; b < 4; ++b) s += static_cast<float>((h >> (16 * b)) & 0xFFFF) * (1.0f / 65536.0f);
+    return (s - 2.0f) * 1.7320508f;
+  }
+  // Poisson count with mean `mean` (small) in cell (i, j).
+  int poisson(std::uint64_t salt, std::int64_t i, std::int64_t j, double mean) const {
+    const double u = uniform(salt, i, j, 7);
+    double p = std::exp(-mean), cdf = p;
+    int n = 0;
+    while (u > cdf && n < 64) {
+      ++n;
+      p *= mean / n;
+      cdf += p;
+    }
+    return n;
+  }
+
+ private:
+  std::uint64_t seed_;
+};
+
+// The region's texel grid: texel (x, y) is centred at (u0 + (x + 0.5) t, v0 + (y + 0.5) t).
+struct Grid {
+  double u0, v0, t;
+  cv::Size size;
+};
+
+// Catmull-Rom weights of the four lattice nodes around fraction f.
+inline void cubic_weights(double f, double w[4]) {
+  const double f2 = f * f, f3 = f2 * f;
+  w[0] = 0.5 * (-f + 2 * f2 - f3);
+  w[1] = 0.5 * (2 - 5 * f2 + 3 * f3);
+  w[2] = 0.5 * (f + 4 * f2 - 3 * f3);
+  w[3] = 0.5 * (-f2 + f3);
+}
+
+// Zero-mean, unit-variance noise correlated over about `scale_mm`: Gaussian values on
+// an absolute lattice of that spacing, interpolated bicubically.
+cv::Mat octave(const SkinHash& hash, std::uint64_t salt, const Grid& g, double scale_mm) {
+  // Variance of the interpolant relative to the lattice's, averaged over the phase.
+  static const double kStd = [] {
+    double v = 0.0;
+    for (int i = 0; i < 256; ++i) {
+      double w[4];
+      cubic_weights((i + 0.5) / 256.0, w);
+      v += (w[0] * w[0] + w[1] * w[1] + w[2] * w[2] + w[3] * w[3]) / 256.0;
+    }
+    return v;  // per axis; the 2D standard deviation is sqrt(v * v)
+  }();
+  const auto m_lo = static_cast<std::int64_t>(std::floor(g.u0 / scale_mm)) - 2;
+  const auto n_lo = static_cast<std::int64_t>(std::floor(g.v0 / scale_mm)) - 2;
+  const int mw = static_cast<int>(std::floor((g.u0 + g.size.width * g.t) / scale_mm) - m_lo) + 4;
+  const int nh = static_cast<int>(std::floor((g.v0 + g.size.height * g.t) / scale_mm) - n_lo) + 4;
+  // Along u first: each lattice row interpolated at every texel column.
+  std::vector<int> col_node(static_cast<std::size_t>(g.size.width));
+  std::vector<float> col_w(static_cast<std::size_t>(g.size.width) * 4);
+  for (int x = 0; x < g.size.width; ++x) {
+    const double s = (g.u0 + (x + 0.5) * g.t) / scale_mm;
+    const double fl = std::floor(s);
+    double w[4];
+    cubic_weights(s - fl, w);
+    col_node[static_cast<std::size_t>(x)] = static_cast<int>(static_cast<std::int64_t>(fl) - 1 - m_lo);
+    for (int k = 0; k < 4; ++k) col_w[static_cast<std::size_t>(4 * x + k)] = static_cast<float>(w[k] / kStd);
+  }
+  cv::Mat rows(nh, g.size.width, CV_32F);
+  cv::parallel_for_(cv::Range(0, nh), [&](const cv::Range& r) {
+    std::vector<float> lattice(static_cast<std::size_t>(mw));
+    for (int n = r.start; n < r.end; ++n) {
+      for (int m = 0; m < mw; ++m) lattice[static_cast<std::size_t>(m)] = hash.normal(salt, m_lo + m, n_lo + n);
+      float* out = rows.ptr<float>(n);
+      for (int x = 0; x < g.size.width; ++x) {
+        const float* l = &lattice[static_cast<std::size_t>(col_node[static_cast<std::size_t>(x)])];
+        const float* w = &col_w[static_cast<std::size_t>(4 * x)];
+        out[x] = w[0] * l[0] + w[1] * l[1] + w[2] * l[2] + w[3] * l[3];
+      }
+    }
+  });
+  cv::Mat big(g.size, CV_32F);
+  cv::parallel_for_(cv::Range(0, g.size.height), [&](const cv::Range& r) {
+    for (int y = r.start; y < r.end; ++y) {
+      const double s = (g.v0 + (y + 0.5) * g.t) / scale_mm;
+      const double fl = std::floor(s);
+      double wd[4];
+      cubic_weights(s - fl, wd);
+      const int n0 = static_cast<int>(static_cast<std::int64_t>(fl) - 1 - n_lo);
+      const float w[4] = {static_cast<float>(wd[0] / kStd), static_cast<float>(wd[1] / kStd),
+                          static_cast<float>(wd[2] / kStd), static_cast<float>(wd[3] / kStd)};
+      const float *a = rows.ptr<float>(n0), *b = rows.ptr<float>(n0 + 1), *c = rows.ptr<float>(n0 + 2),
+                  *d = rows.ptr<float>(n0 + 3);
+      float* out = big.ptr<float>(y);
+      for (int x = 0; x < g.size.width; ++x) out[x] = w[0] * a[x] + w[1] * b[x] + w[2] * c[x] + w[3] * d[x];
+    }
+  });
   return big;
 }
 
@@ -46,22 +152,54 @@ cv::Point to_fixed(double x, double y) {
   return {static_cast<int>(std::lround(x * kShift)), static_cast<int>(std::lround(y * kShift))};
 }
 
+// Texel coordinates (cv drawing convention: integer = texel centre) of skin point (u, v).
+inline cv::Point at_texel(const Grid& g, double u, double v) {
+  return to_fixed((u - g.u0) / g.t - 0.5, (v - g.v0) / g.t - 0.5);
+}
+
+// Round dots scattered as a Poisson process of `per_mm2` over absolute cells of `cell_mm`,
+// with radii in [r0, r1] mm and 8-bit intensities in [i0, i1], drawn anti-aliased.
+cv::Mat dots(const SkinHash& hash, std::uint64_t salt, const Grid& g, double cell_mm, double per_mm2, double r0,
+             double r1, int i0, int i1) {
+  cv::Mat p(g.size, CV_8U, cv::Scalar(0));
+  const double reach = r1 + g.t;
+  const auto a0 = static_cast<std::int64_t>(std::floor((g.u0 - reach) / cell_mm));
+  const auto a1 = static_cast<std::int64_t>(std::floor((g.u0 + g.size.width * g.t + reach) / cell_mm));
+  const auto b0 = static_cast<std::int64_t>(std::floor((g.v0 - reach) / cell_mm));
+  const auto b1 = static_cast<std::int64_t>(std::floor((g.v0 + g.size.height * g.t + reach) / cell_mm));
+  const double mean = per_mm2 * cell_mm * cell_mm;
+  for (std::int64_t b = b0; b <= b1; ++b) {
+    for (std::int64_t a = a0; a <= a1; ++a) {
+      const int n = hash.poisson(salt, a, b, mean);
+      for (int k = 0; k < n; ++k) {
+        const double u = (a + hash.uniform(salt, a, b, 4 * k)) * cell_mm;
+        const double v = (b + hash.uniform(salt, a, b, 4 * k + 1)) * cell_mm;
+        const double r = (r0 + (r1 - r0) * hash.uniform(salt, a, b, 4 * k + 2)) / g.t;
+        const int level = i0 + static_cast<int>((i1 - i0) * hash.uniform(salt, a, b, 4 * k + 3));
+        cv::circle(p, at_texel(g, u, v), static_cast<int>(std::lround(r * 16)), cv::Scalar(level), cv::FILLED,
+                   cv::LINE_AA, 4);
+      }
+    }
+  }
+  return p;
+}
+
 // Skin microrelief: the furrows of the stratum corneum form an irregular polygonal
 // mesh (cells ~0.3-0.6 mm, elongated along the body's tension lines) with a finer
 // secondary mesh inside; under CLAHE it is the dominant texture of real skin
 // close-ups, and its self-similarity is what makes many SIFT matches ambiguous.
 // Drawn as the edges of a jittered-grid Voronoi diagram (Worley's F2 - F1 is small
-// near an edge), stretched along a random tension direction.
-cv::Mat skin_lines(cv::RNG& rng, cv::Size size, double texel_mm) {
-  cv::Mat g(size, CV_32F, cv::Scalar(0));
-  const double angle = rng.uniform(0.0, kPi);
+// near an edge), stretched along the patient's tension direction.
+cv::Mat skin_lines(const SkinHash& hash, const Grid& grid) {
+  cv::Mat g(grid.size, CV_32F, cv::Scalar(0));
+  const double angle = hash.uniform(11, 0) * kPi;
   const double ca = std::cos(angle), sa = std::sin(angle);
   struct Mesh {
     double cell_mm, stretch, width_mm, depth;
     unsigned salt;
   };
-  const Mesh meshes[2] = {{0.45, 1.6, 0.035, 1.0, static_cast<unsigned>(rng.next())},
-                          {0.18, 1.2, 0.02, 0.45, static_cast<unsigned>(rng.next())}};
+  const Mesh meshes[2] = {{0.45, 1.6, 0.035, 1.0, static_cast<unsigned>(hash(12, 0))},
+                          {0.18, 1.2, 0.02, 0.45, static_cast<unsigned>(hash(13, 0))}};
   auto site = [](int ia, int ib, unsigned salt, double& ja, double& jb) {
     std::uint32_t hsh = static_cast<std::uint32_t>(ia) * 0x8DA6B343u ^ static_cast<std::uint32_t>(ib) * 0xD8163841u ^ salt;
     hsh ^= hsh >> 15;
@@ -72,18 +210,18 @@ cv::Mat skin_lines(cv::RNG& rng, cv::Size size, double texel_mm) {
     ja = (hsh & 0xFFFF) / 65536.0;
     jb = (hsh >> 16) / 65536.0;
   };
-  cv::parallel_for_(cv::Range(0, size.height), [&](const cv::Range& rows) {
+  cv::parallel_for_(cv::Range(0, grid.size.height), [&](const cv::Range& rows) {
     for (int y = rows.start; y < rows.end; ++y) {
       float* out = g.ptr<float>(y);
-      for (int x = 0; x < size.width; ++x) out[x] = 0.0f;
       for (const Mesh& m : meshes) {
         // The 3 x 3 sites around the current cell (mm, in the stretched frame), redone
         // only when a row of texels crosses into the next cell.
         double sa_mm[9] = {}, sb_mm[9] = {};
         int cached_a = std::numeric_limits<int>::min(), cached_b = cached_a;
         const double ua = m.cell_mm * m.stretch, ub = m.cell_mm;
-        for (int x = 0; x < size.width; ++x) {
-          const double px = (x + 0.5) * texel_mm, py = (y + 0.5) * texel_mm;
+        const double py = grid.v0 + (y + 0.5) * grid.t;
+        for (int x = 0; x < grid.size.width; ++x) {
+          const double px = grid.u0 + (x + 0.5) * grid.t;
           // Rotate into the tension frame; cells are stretched along it.
           const double a = ca * px + sa * py, b = -sa * px + ca * py;
           const int ia = static_cast<int>(std::floor(a / ua)), ib = static_cast<int>(std::floor(b / ub));
@@ -121,89 +259,105 @@ cv::Mat skin_lines(cv::RNG& rng, cv::Size size, double texel_mm) {
 
 // Pores and follicle openings: small dark dots, denser along the lines' crossings in
 // reality; uniformly scattered here.
-cv::Mat pores(cv::RNG& rng, cv::Size size, double texel_mm, double per_mm2) {
-  cv::Mat p(size, CV_8U, cv::Scalar(0));
-  const double area = size.width * texel_mm * size.height * texel_mm;
-  const int count = static_cast<int>(area * per_mm2);
-  for (int i = 0; i < count; ++i) {
-    const double x = rng.uniform(0.0, static_cast<double>(size.width));
-    const double y = rng.uniform(0.0, static_cast<double>(size.height));
-    const double r = rng.uniform(0.025, 0.07) / texel_mm;
-    cv::circle(p, to_fixed(x, y), static_cast<int>(std::lround(r * 16)), cv::Scalar(rng.uniform(110, 255)),
-               cv::FILLED, cv::LINE_AA, 4);
-  }
+cv::Mat pores(const SkinHash& hash, const Grid& g, double per_mm2) {
   cv::Mat f;
-  p.convertTo(f, CV_32F, 1.0 / 255.0);
+  dots(hash, 21, g, 1.0, per_mm2, 0.025, 0.07, 110, 255).convertTo(f, CV_32F, 1.0 / 255.0);
   cv::GaussianBlur(f, f, cv::Size(0, 0), 0.6);
   return f;
 }
 
-cv::Mat hairs(cv::RNG& rng, cv::Size size, double texel_mm, double per_cm2) {
-  cv::Mat hm(size, CV_8U, cv::Scalar(0));
-  const double area_cm2 = size.width * texel_mm * size.height * texel_mm / 100.0;
-  const int count = static_cast<int>(area_cm2 * per_cm2 + 0.5);
-  const double stream = rng.uniform(0.0, kPi);  // hairs on a body site share a direction
-  for (int i = 0; i < count; ++i) {
-    double x = rng.uniform(0.0, size.width * texel_mm), y = rng.uniform(0.0, size.height * texel_mm);
-    double a = stream + rng.uniform(-0.45, 0.45);
-    const double length = rng.uniform(3.0, 12.0), width_mm = rng.uniform(0.03, 0.07);
-    const double bend = rng.uniform(-0.08, 0.08);
-    std::vector<cv::Point> pts;
-    for (double s = 0; s <= length; s += 0.25) {
-      pts.push_back(to_fixed(x / texel_mm, y / texel_mm));
-      x += 0.25 * std::cos(a);
-      y += 0.25 * std::sin(a);
-      a += bend * 0.25;
+// Hairs of a body site share a direction (the patient's hair stream); each starts in
+// a 10 mm cell and may reach 12 mm out of it, so a region draws the hairs of the cells
+// around it too.
+cv::Mat hairs(const SkinHash& hash, const Grid& g, double per_cm2) {
+  cv::Mat hm(g.size, CV_8U, cv::Scalar(0));
+  constexpr double kCell = 10.0, kReach = 13.0;
+  const double stream = hash.uniform(31, 0) * kPi;
+  const auto a0 = static_cast<std::int64_t>(std::floor((g.u0 - kReach) / kCell));
+  const auto a1 = static_cast<std::int64_t>(std::floor((g.u0 + g.size.width * g.t + kReach) / kCell));
+  const auto b0 = static_cast<std::int64_t>(std::floor((g.v0 - kReach) / kCell));
+  const auto b1 = static_cast<std::int64_t>(std::floor((g.v0 + g.size.height * g.t + kReach) / kCell));
+  for (std::int64_t b = b0; b <= b1; ++b) {
+    for (std::int64_t a = a0; a <= a1; ++a) {
+      const int n = hash.poisson(32, a, b, per_cm2 * kCell * kCell / 100.0);
+      for (int k = 0; k < n; ++k) {
+        auto uni = [&](int which) { return hash.uniform(33, a, b, 8 * k + which); };
+        double x = (a + uni(0)) * kCell, y = (b + uni(1)) * kCell;
+        double dir = stream + (uni(2) - 0.5) * 0.9;
+        const double length = 3.0 + 9.0 * uni(3), width_mm = 0.03 + 0.04 * uni(4);
+        const double bend = (uni(5) - 0.5) * 0.16;
+        std::vector<cv::Point> pts;
+        for (double s = 0; s <= length; s += 0.25) {
+          pts.push_back(at_texel(g, x, y));
+          x += 0.25 * std::cos(dir);
+          y += 0.25 * std::sin(dir);
+          dir += bend * 0.25;
+        }
+        cv::polylines(hm, pts, false, cv::Scalar(230), std::max(1, static_cast<int>(std::lround(width_mm / g.t))),
+                      cv::LINE_AA, 4);
+      }
     }
-    cv::polylines(hm, pts, false, cv::Scalar(230), std::max(1, static_cast<int>(std::lround(width_mm / texel_mm))),
-                  cv::LINE_AA, 4);
   }
   cv::Mat f;
   hm.convertTo(f, CV_32F, 1.0 / 255.0);
   return f;
 }
 
-void natural(cv::RNG& rng, const TextureOptions& o, cv::Mat& albedo) {
+void natural(const SkinHash& hash, const Grid& g, const TextureOptions& o, cv::Mat& albedo) {
   const cv::Size size = albedo.size();
-  const double t = o.texel_mm;
   // Melanin mottling at three scales and blood (erythema) patches: low contrast, as
   // the thesis finds skin before contrast enhancement.
   const float density = kToneMelanin[static_cast<std::size_t>(o.tone - 1)];
-  cv::Mat melanin = density * (0.10f * octave(rng, size, t, 6.0) + 0.06f * octave(rng, size, t, 1.6) +
-                               0.04f * octave(rng, size, t, 0.45));
-  cv::Mat blood = 0.06f * octave(rng, size, t, 3.0);
+  cv::Mat melanin = density * (0.10f * octave(hash, 1, g, 6.0) + 0.06f * octave(hash, 2, g, 1.6) +
+                               0.04f * octave(hash, 3, g, 0.45));
+  cv::Mat blood = 0.06f * octave(hash, 4, g, 3.0);
   // Freckles and small naevi: sparse brown spots.
   {
-    cv::Mat spots(size, CV_8U, cv::Scalar(0));
-    const double area = size.width * t * size.height * t;
-    for (int i = 0, n = static_cast<int>(area * 0.04); i < n; ++i) {
-      const double r = rng.uniform(0.12, 0.5) / t;
-      cv::circle(spots, to_fixed(rng.uniform(0.0, 1.0 * size.width), rng.uniform(0.0, 1.0 * size.height)),
-                 static_cast<int>(r * 16), cv::Scalar(rng.uniform(60, 200)), cv::FILLED, cv::LINE_AA, 4);
-    }
     cv::Mat f;
-    spots.convertTo(f, CV_32F, 0.25 * density / 255.0);
-    cv::GaussianBlur(f, f, cv::Size(0, 0), 0.12 / t);
+    dots(hash, 5, g, 5.0, 0.04, 0.12, 0.5, 60, 200).convertTo(f, CV_32F, 0.25 * density / 255.0);
+    cv::GaussianBlur(f, f, cv::Size(0, 0), 0.12 / g.t);
     melanin += f;
   }
-  const cv::Mat lines = skin_lines(rng, size, t);
-  const cv::Mat pore = pores(rng, size, t, 1.2);
-  const cv::Mat hair = o.hairs_per_cm2 > 0 ? hairs(rng, size, t, o.hairs_per_cm2) : cv::Mat();
+  const cv::Mat lines = skin_lines(hash, g);
+  const cv::Mat pore = pores(hash, g, 1.2);
+  const cv::Mat hair = o.hairs_per_cm2 > 0 ? hairs(hash, g, o.hairs_per_cm2) : cv::Mat();
   const cv::Vec3f base = kToneAlbedo[static_cast<std::size_t>(o.tone - 1)];
+  // Subsurface scattering: light crosses the pigmented epidermis once going in and once
+  // coming out, and diffuses in the dermis between (red a few tenths of a millimetre,
+  // blue far less). The pigment seen at a point is therefore its own single-pass
+  // transmittance times the transmittance blurred by that diffusion, which halves the
+  // fine mottling's contrast; the surface relief above stays sharp.
+  std::vector<cv::Mat> pass(3);
+  for (int c = 0; c < 3; ++c) {
+    cv::Mat d = melanin * (0.5f * kMelanin[c]) + blood * (0.5f * kHaemoglobin[c]);
+    cv::exp(-d, pass[static_cast<std::size_t>(c)]);
+  }
+  std::vector<cv::Mat> diffused(3);
+  for (int c = 0; c < 3; ++c) {
+    const double sigma = o.scattering_mm * kScatterRelative[c] / g.t;
+    if (sigma > 0.3) {
+      cv::GaussianBlur(pass[static_cast<std::size_t>(c)], diffused[static_cast<std::size_t>(c)], cv::Size(0, 0), sigma);
+    } else {
+      diffused[static_cast<std::size_t>(c)] = pass[static_cast<std::size_t>(c)];
+    }
+  }
   const cv::Vec3f hair_albedo(0.025f, 0.028f, 0.035f);
+  const float sc = static_cast<float>(o.surface_reflectance);
   cv::parallel_for_(cv::Range(0, size.height), [&](const cv::Range& rows) {
     for (int y = rows.start; y < rows.end; ++y) {
-      const float* m = melanin.ptr<float>(y);
-      const float* b = blood.ptr<float>(y);
       const float* l = lines.ptr<float>(y);
       const float* p = pore.ptr<float>(y);
       const float* hh = hair.empty() ? nullptr : hair.ptr<float>(y);
+      const float* in[3] = {pass[0].ptr<float>(y), pass[1].ptr<float>(y), pass[2].ptr<float>(y)};
+      const float* df[3] = {diffused[0].ptr<float>(y), diffused[1].ptr<float>(y), diffused[2].ptr<float>(y)};
       auto* out = albedo.ptr<cv::Vec3f>(y);
       for (int x = 0; x < size.width; ++x) {
         // Grooves and pores hold shadow and gel: they darken all channels alike.
         const float shade = (1.0f - 0.3f * l[x]) * (1.0f - 0.35f * p[x]);
+        // The unpigmented stratum corneum scatters a little light straight back: an
+        // even veil that hardly matters on light skin and flattens dark skin's pigment.
         cv::Vec3f a;
-        for (int c = 0; c < 3; ++c) a[c] = base[c] * std::exp(-m[x] * kMelanin[c] - b[x] * kHaemoglobin[c]) * shade;
+        for (int c = 0; c < 3; ++c) a[c] = (sc + (1.0f - sc) * (1.0f - sc) * base[c] * in[c][x] * df[c][x]) * shade;
         if (hh != nullptr) a = a * (1.0f - hh[x]) + hair_albedo * hh[x];
         out[x] = a;
       }
@@ -211,10 +365,10 @@ void natural(cv::RNG& rng, const TextureOptions& o, cv::Mat& albedo) {
   });
 }
 
-void artificial(cv::RNG& rng, const TextureOptions& o, cv::Mat& albedo) {
+void artificial(const SkinHash& hash, const Grid& g, const TextureOptions& o, cv::Mat& albedo) {
   const cv::Size size = albedo.size();
-  const cv::Mat pattern = octave(rng, size, o.texel_mm, 0.35);
-  const cv::Mat mottling = 0.06f * octave(rng, size, o.texel_mm, 4.0);
+  const cv::Mat pattern = octave(hash, 41, g, 0.35);
+  const cv::Mat mottling = 0.06f * octave(hash, 42, g, 4.0);
   const cv::Vec3f skin = kToneAlbedo[static_cast<std::size_t>(o.tone - 1)];
   const cv::Vec3f ink(0.035f, 0.035f, 0.045f);
   // A printed dot pattern: sharp ink edges (about one texel), not a blur.
@@ -289,6 +443,8 @@ std::string TextureOptions::check() const {
   if (tone < 1 || tone > 4) return "tone";
   if (!(texel_mm >= 0.005 && texel_mm <= 0.5)) return "texel_mm";
   if (!(hairs_per_cm2 >= 0 && hairs_per_cm2 <= 50)) return "hairs_per_cm2";
+  if (!(scattering_mm >= 0 && scattering_mm <= 2)) return "scattering_mm";
+  if (!(surface_reflectance >= 0 && surface_reflectance < 0.5)) return "surface_reflectance";
   if (kind == TextureKind::kFile && file.empty()) return "file";
   if (kind == TextureKind::kFile && !(file_width_mm > 1 && file_width_mm < 1000)) return "file_width_mm";
   return "";
@@ -299,23 +455,32 @@ MipTexture make_skin_texture(const TextureOptions& options, const TextureRegion&
   if (const std::string bad = options.check(); !bad.empty()) {
     throw Error(ErrorKind::kInvalidArgument, "make the skin texture", bad, "the value is out of range");
   }
-  const int w = static_cast<int>(std::ceil((region.u1 - region.u0) / options.texel_mm));
-  const int h = static_cast<int>(std::ceil((region.v1 - region.v0) / options.texel_mm));
-  if (w < 8 || h < 8 || static_cast<double>(w) * h > 4.0e8) {
+  // The texel grid is anchored at whole multiples of 64 texels in absolute skin
+  // coordinates, so every region of a patient shares texels and coarse mip levels.
+  const double t = options.texel_mm, anchor = 64.0 * t;
+  TextureRegion snapped;
+  snapped.u0 = std::floor(region.u0 / anchor) * anchor;
+  snapped.v0 = std::floor(region.v0 / anchor) * anchor;
+  snapped.u1 = std::ceil(region.u1 / anchor) * anchor;
+  snapped.v1 = std::ceil(region.v1 / anchor) * anchor;
+  const int w = static_cast<int>(std::lround((snapped.u1 - snapped.u0) / t));
+  const int h = static_cast<int>(std::lround((snapped.v1 - snapped.v0) / t));
+  if (!(region.u1 > region.u0 && region.v1 > region.v0) || w < 8 || h < 8 || static_cast<double>(w) * h > 4.0e8) {
     throw Error(ErrorKind::kInvalidArgument, "make the skin texture", "region",
                 "the scanned region is empty or too large for the texel size");
   }
-  cv::RNG rng(0x9E3779B97F4A7C15ull ^ seed);
+  const SkinHash hash(seed);
+  const Grid grid{snapped.u0, snapped.v0, t, cv::Size(w, h)};
   cv::Mat albedo(h, w, CV_32FC3);
   switch (options.kind) {
-    case TextureKind::kNatural: natural(rng, options, albedo); break;
-    case TextureKind::kArtificial: artificial(rng, options, albedo); break;
-    case TextureKind::kFile: from_file(options, region, albedo); break;
+    case TextureKind::kNatural: natural(hash, grid, options, albedo); break;
+    case TextureKind::kArtificial: artificial(hash, grid, options, albedo); break;
+    case TextureKind::kFile: from_file(options, snapped, albedo); break;
   }
-  if (marker != nullptr) print_marker(*marker, region, options.texel_mm, albedo);
+  if (marker != nullptr) print_marker(*marker, snapped, t, albedo);
   cv::Mat base;
   albedo.convertTo(base, CV_16UC3, 65535.0);
-  return MipTexture(base, region.u0, region.v0, options.texel_mm);
+  return MipTexture(base, snapped.u0, snapped.v0, t);
 }
 
 }  // namespace skinmap::sim

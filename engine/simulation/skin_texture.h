@@ -19,6 +19,12 @@ struct TextureOptions {
   int tone = 2;                   // 1 (light) .. 4 (dark)
   double hairs_per_cm2 = 0.3;     // 0: hairless
   double texel_mm = 0.04;         // finer than the camera's ~0.045 mm footprint at 27.5 mm
+  // Natural skin only. Diffusion length of red light in the dermis (blue and green
+  // travel 0.3 and 0.5 of it): it blurs the pigment's fine mottling, not the relief.
+  double scattering_mm = 0.25;
+  // Light the unpigmented stratum corneum scatters straight back: it veils the pigment,
+  // which lowers the contrast of dark skin far more than of light skin.
+  double surface_reflectance = 0.03;
   // Returns the first bad field's name, or "" when all are valid.
   std::string check() const;
 };
@@ -27,7 +33,9 @@ struct TextureRegion {
   double u0 = 0, v0 = 0, u1 = 0, v1 = 0;  // mm
 };
 
-// Deterministic for `seed`. `marker` (may be null) is drawn with exact 4x4-supersampled
+// Deterministic for `seed`, and position-defined: the texture of any region agrees texel
+// for texel with that of any other region of the same patient (the region is widened to
+// whole blocks of 64 texels). `marker` (may be null) is drawn with exact 4x4-supersampled
 // coverage, so its corners are where ScaleMarker says to a fraction of a texel.
 MipTexture make_skin_texture(const TextureOptions& options, const TextureRegion& region, unsigned seed,
                              const ScaleMarker* marker);

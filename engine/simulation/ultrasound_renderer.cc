@@ -58,8 +58,8 @@ cv::Mat UltrasoundRenderer::render(const Rigid3& world_from_image, std::uint64_t
       for (int r = 0; r < h; ++r) {
         const Eigen::Vector3d p = o + ex * c + ey * r;
         if (r % kStep == 0) {
-          const Eigen::Vector3d q0 = p, q1 = o + ex * c + ey * (r + kStep);
-          lo = phantom_.layers(q0.x(), q0.y());
+          const Eigen::Vector3d q1 = o + ex * c + ey * (r + kStep);
+          lo = r == 0 ? phantom_.layers(p.x(), p.y()) : hi;
           hi = phantom_.layers(q1.x(), q1.y());
         }
         const double f = static_cast<double>(r % kStep) / kStep;

@@ -14,6 +14,8 @@
 #include <Eigen/LU>
 
 #include "engine/core/error.h"
+#include "engine/volume/huge_pages.h"
+#include "engine/volume/row_runs.h"
 
 namespace skinmap {
 namespace {
@@ -30,6 +32,9 @@ inline int fast_floor(double v) {
   return i - (v < i ? 1 : 0);
 }
 
+// How many image rows ahead prefetch_row runs.
+constexpr int kPrefetchRows = 3;
+
 constexpr float kAccMultiplier = 256.0f;   // IGSIO ACCUMULATION_MULTIPLIER
 constexpr float kAccMaximum = 65535.0f;    // IGSIO ACCUMULATION_MAXIMUM
 constexpr float kAccThreshold = 65279.0f;  // IGSIO ACCUMULATION_THRESHOLD
@@ -43,6 +48,10 @@ struct FramePlacement {
   int origin_fixed[3];
   int step_x_fixed[3];
   int step_y_fixed[3];
+  std::int64_t origin_run[3];  // 32.32 fixed point (row_runs.h)
+  std::int64_t step_x_run[3];
+  std::int64_t step_y_run[3];
+  double inverse_step_x_run[3];
   int slab_axis = 2;
 };
 
@@ -128,8 +137,12 @@ struct Compounder::Impl {
   // Interleaved (value, weight) per voxel: one cache line serves both channels of a
   // voxel, which halves the cache misses of a scattered splat.
   std::vector<float> acc;
-  // Per-thread column -> voxel index scratch of the NN fast path.
-  std::vector<std::vector<std::int32_t>> scratch;
+  // Per-thread scratch: row prefix sums (NN mean) and run boundaries.
+  struct Scratch {
+    std::vector<std::uint32_t> prefix;
+    std::vector<std::uint64_t> bits;
+  };
+  std::vector<Scratch> scratch;
   std::int64_t frames = 0;
   std::unique_ptr<WorkerPool> pool;
   Eigen::Matrix4d voxel_from_world;
@@ -163,87 +176,94 @@ struct Compounder::Impl {
     return first <= last;
   }
 
-  // The NN hot path, for grids whose voxel indices fit an int32. Two passes: voxel
-  // indices of the whole span first (a branch-free loop the compiler vectorises), then
-  // the splat, where runs of consecutive pixels landing in one voxel (about six at
-  // 0.5 mm) are summed in a register and written once. The positions are computed by
-  // the same expression as nn_exact, and sums of uint8 values are exact integers in
-  // float below 2^24 (65793 full-scale pixels in one voxel), so the result is the same.
+  // Nearest neighbour: each run of pixels rounding to one voxel is summed from the
+  // row's prefix sums and written once. Sums of uint8 values are exact integers in
+  // float below 2^24 (65793 full-scale pixels in one voxel), so grouping pixels into
+  // runs changes no sum.
   template <Compounding C>
-  void nn_runs(const std::uint8_t* row, int first, int last, const double p[3], const double s[3], const Box& box,
-               std::vector<std::int32_t>& index) {
-    const int nx = grid.dims[0];
-    const int nxy = nx * grid.dims[1];
-    const int n = last - first + 1;
-    if (index.size() < static_cast<std::size_t>(n)) index.resize(static_cast<std::size_t>(n));
-    std::int32_t* out = index.data();
-    const int lo0 = box.lo[0], lo1 = box.lo[1], lo2 = box.lo[2];
-    const int hi0 = box.hi[0], hi1 = box.hi[1], hi2 = box.hi[2];
-    for (int t = 0; t < n; ++t) {
-      const int x = first + t;
-      const int i = fast_floor(p[0] + x * s[0] + 0.5);
-      const int j = fast_floor(p[1] + x * s[1] + 0.5);
-      const int k = fast_floor(p[2] + x * s[2] + 0.5);
-      const bool inside = i >= lo0 && i <= hi0 && j >= lo1 && j <= hi1 && k >= lo2 && k <= hi2;
-      out[t] = inside ? k * nxy + j * nx + i : -1;
-    }
+  void nn_fixed(const std::uint8_t* row, int first, int last, const RowLine& line, const Box& box,
+                Scratch& scratch_space) {
+    std::vector<std::uint32_t>& prefix = scratch_space.prefix;
+    const std::int64_t nx = grid.dims[0];
+    const std::int64_t nxy = nx * grid.dims[1];
     float* a = acc.data();
-    const std::uint8_t* in = row + first;
-    int t = 0;
-    while (t < n) {
-      const std::int32_t v = out[t];
-      if (v < 0) {
-        ++t;
-        continue;
-      }
-      int sum = in[t], count = 1, best = in[t], latest = in[t];
-      for (++t; t < n && out[t] == v; ++t) {
-        sum += in[t];
-        best = std::max(best, static_cast<int>(in[t]));
-        latest = in[t];
-        ++count;
-      }
-      float* cell = a + 2 * static_cast<std::size_t>(v);
+    if constexpr (C == Compounding::kMean) {
+      const std::size_t n = static_cast<std::size_t>(last - first + 2);
+      if (prefix.size() < n) prefix.resize(n);
+      std::uint32_t sum = 0;
+      prefix[0] = 0;
+      for (int x = first; x <= last; ++x) prefix[static_cast<std::size_t>(x - first + 1)] = sum += row[x];
+    }
+    const std::uint32_t* pre = prefix.data();
+    for_each_run(line, first, last, scratch_space.bits, [&](int b, int e, const int* c) {
+      if (c[0] < box.lo[0] || c[0] > box.hi[0] || c[1] < box.lo[1] || c[1] > box.hi[1] || c[2] < box.lo[2] ||
+          c[2] > box.hi[2])
+        return;
+      float* cell = a + 2 * (c[2] * nxy + c[1] * nx + c[0]);
       if constexpr (C == Compounding::kMean) {
-        cell[0] += static_cast<float>(sum);
+        cell[0] += static_cast<float>(pre[e - first] - pre[b - first]);
       } else if constexpr (C == Compounding::kMaximum) {
+        int best = 0;
+        for (int x = b; x < e; ++x) best = std::max(best, static_cast<int>(row[x]));
         cell[0] = std::max(cell[0], static_cast<float>(best));
       } else {
-        cell[0] = static_cast<float>(latest);
+        cell[0] = static_cast<float>(row[e - 1]);
       }
-      cell[1] += static_cast<float>(count);
-    }
+      cell[1] += static_cast<float>(e - b);
+    });
   }
 
-  template <Compounding C>
-  void nn_exact(const std::uint8_t* row, int first, int last, const double p[3], const double s[3],
-                const Box& box) {
-    const int nx = grid.dims[0];
-    const std::int64_t nxy = static_cast<std::int64_t>(nx) * grid.dims[1];
-    float* val = acc.data();
-    float* wt = acc.data() + 1;
-    for (int x = first; x <= last; ++x) {
-      const int i = fast_floor(p[0] + x * s[0] + 0.5);
-      const int j = fast_floor(p[1] + x * s[1] + 0.5);
-      const int k = fast_floor(p[2] + x * s[2] + 0.5);
-      if (i < box.lo[0] || i > box.hi[0] || j < box.lo[1] || j > box.hi[1] || k < box.lo[2] || k > box.hi[2])
-        continue;
-      const std::int64_t v = k * nxy + static_cast<std::int64_t>(j) * nx + i;
-      const float in = row[x];
-      if constexpr (C == Compounding::kMean) {
-        val[2 * v] += in;
-      } else if constexpr (C == Compounding::kMaximum) {
-        val[2 * v] = std::max(val[2 * v], in);
-      } else {
-        val[2 * v] = in;
+  // Linear mean: within a run all pixels share one cell, so its 8 corner sums are
+  // gathered in registers and written once. Runs whose cell reaches the volume's edge
+  // go pixel by pixel, since there IGSIO's rule drops some of their pixels.
+  void linear_mean_fixed(const std::uint8_t* row, int first, int last, const RowLine& line, const Box& box,
+                         Scratch& scratch_space) {
+    const int nx = grid.dims[0], ny = grid.dims[1], nz = grid.dims[2];
+    const std::int64_t sx = 2, sy = 2 * static_cast<std::int64_t>(nx), sz = sy * ny;
+    float* a = acc.data();
+    for_each_run(line, first, last, scratch_space.bits, [&](int b, int e, const int* c) {
+      if (c[0] + 1 < box.lo[0] || c[0] > box.hi[0] || c[1] + 1 < box.lo[1] || c[1] > box.hi[1] ||
+          c[2] + 1 < box.lo[2] || c[2] > box.hi[2])
+        return;
+      if (c[0] < 0 || c[1] < 0 || c[2] < 0 || c[0] + 1 >= nx || c[1] + 1 >= ny || c[2] + 1 >= nz) {
+        linear_edge_pixels<Compounding::kMean>(row, b, e - 1, line, box);
+        return;
       }
-      wt[2 * v] += 1.0f;
-    }
+      float sv[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+      float sw[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+      for (int x = b; x < e; ++x) {
+        const float fx = run_fraction(line.at(0, x));
+        const float fy = run_fraction(line.at(1, x));
+        const float fz = run_fraction(line.at(2, x));
+        const float wx[2] = {1.0f - fx, fx}, wy[2] = {1.0f - fy, fy}, wz[2] = {1.0f - fz, fz};
+        const float g = row[x];
+        for (int k = 0; k < 8; ++k) {
+          const float w = wx[k >> 2] * wy[(k >> 1) & 1] * wz[k & 1];
+          sv[k] += w * g;
+          sw[k] += w;
+        }
+      }
+      float* base = a + c[2] * sz + c[1] * sy + c[0] * sx;
+      const bool whole = c[0] >= box.lo[0] && c[0] + 1 <= box.hi[0] && c[1] >= box.lo[1] && c[1] + 1 <= box.hi[1] &&
+                         c[2] >= box.lo[2] && c[2] + 1 <= box.hi[2];
+      for (int k = 0; k < 8; ++k) {
+        const int di = k >> 2, dj = (k >> 1) & 1, dk = k & 1;
+        if (!whole) {
+          const int i = c[0] + di, j = c[1] + dj, kk = c[2] + dk;
+          if (i < box.lo[0] || i > box.hi[0] || j < box.lo[1] || j > box.hi[1] || kk < box.lo[2] || kk > box.hi[2])
+            continue;
+        }
+        float* cell = base + di * sx + dj * sy + dk * sz;
+        cell[0] += sv[k];
+        cell[1] += sw[k];
+      }
+    });
   }
 
+  // Linear, pixel by pixel: maximum and latest (whose rule looks at each pixel's own
+  // weight), and mean runs at the volume's edge.
   template <Compounding C>
-  void linear_exact(const std::uint8_t* row, int first, int last, const double p[3], const double s[3],
-                    const Box& box) {
+  void linear_edge_pixels(const std::uint8_t* row, int first, int last, const RowLine& line, const Box& box) {
     const int nx = grid.dims[0];
     const int ny = grid.dims[1];
     const int nz = grid.dims[2];
@@ -251,51 +271,21 @@ struct Compounder::Impl {
     float* val = acc.data();
     float* wt = acc.data() + 1;
     for (int x = first; x <= last; ++x) {
-      const double px = p[0] + x * s[0];
-      const double py = p[1] + x * s[1];
-      const double pz = p[2] + x * s[2];
-      const int i0 = fast_floor(px);
-      const int j0 = fast_floor(py);
-      const int k0 = fast_floor(pz);
-      const float fx = static_cast<float>(px - i0);
-      const float fy = static_cast<float>(py - j0);
-      const float fz = static_cast<float>(pz - k0);
+      const std::int64_t qx = line.at(0, x), qy = line.at(1, x), qz = line.at(2, x);
+      const int i0 = run_cell(qx), j0 = run_cell(qy), k0 = run_cell(qz);
+      const float fx = run_fraction(qx), fy = run_fraction(qy), fz = run_fraction(qz);
       const int i1 = i0 + (fx != 0.0f);
       const int j1 = j0 + (fy != 0.0f);
       const int k1 = k0 + (fz != 0.0f);
       // Like IGSIO, a pixel is dropped unless all its neighbours are in the volume.
       if (i0 < 0 || j0 < 0 || k0 < 0 || i1 >= nx || j1 >= ny || k1 >= nz) continue;
-      const float rx = 1.0f - fx, ry = 1.0f - fy, rz = 1.0f - fz;
       const float in = row[x];
-      if constexpr (C == Compounding::kMean) {
-        // The common case, the whole cell inside this thread's box: no per-corner tests.
-        // A zero-weight corner adds +0 (and aliases a real corner), which changes no
-        // float, so skipping the w == 0 test below gives the same sums.
-        if (i0 >= box.lo[0] && i1 <= box.hi[0] && j0 >= box.lo[1] && j1 <= box.hi[1] && k0 >= box.lo[2] &&
-            k1 <= box.hi[2]) {
-          float* base = val + 2 * (k0 * nxy + static_cast<std::int64_t>(j0) * nx + i0);
-          const std::int64_t di = 2 * (i1 - i0), dj = 2 * (j1 - j0) * static_cast<std::int64_t>(nx),
-                             dk = 2 * (k1 - k0) * nxy;
-          const float wxy[4] = {rx * ry, rx * fy, fx * ry, fx * fy};
-          const std::int64_t off[4] = {0, dj, di, di + dj};
-          for (int c = 0; c < 4; ++c) {
-            float* lo = base + off[c];
-            float* hi = lo + dk;
-            const float w0 = wxy[c] * rz, w1 = wxy[c] * fz;
-            lo[0] += w0 * in;
-            lo[1] += w0;
-            hi[0] += w1 * in;
-            hi[1] += w1;
-          }
-          continue;
-        }
-      }
       const int ci[2] = {i0, i1};
       const int cj[2] = {j0, j1};
       const int ck[2] = {k0, k1};
-      const float wx[2] = {rx, fx};
-      const float wy[2] = {ry, fy};
-      const float wz[2] = {rz, fz};
+      const float wx[2] = {1.0f - fx, fx};
+      const float wy[2] = {1.0f - fy, fy};
+      const float wz[2] = {1.0f - fz, fz};
       for (int c = 0; c < 8; ++c) {
         const int a = c >> 2, b = (c >> 1) & 1, d = c & 1;
         const float w = wx[a] * wy[b] * wz[d];
@@ -321,7 +311,6 @@ struct Compounder::Impl {
       }
     }
   }
-
   template <Compounding C>
   void nn_igsio(const std::uint8_t* row, int first, int last, const int p[3], const int s[3], const Box& box) {
     const int nx = grid.dims[0];
@@ -416,10 +405,37 @@ struct Compounder::Impl {
     }
   }
 
-  void paste(const std::uint8_t* pixels, const FramePlacement& f, const Box& box, std::vector<std::int32_t>& index) {
+  // Touches, ahead of time, the accumulator cells that row y will splat into. A frame
+  // sweeps fresh volume (at 0.2 mm each frame covers ~2 MB of cells, consecutive frames
+  // ~8 voxels apart), so without this every new cache line is a stall on memory.
+  void prefetch_row(const FramePlacement& f, int y, const Box& box) const {
+    if (y >= height) return;
+    const RowSpans& spans = mask.rows[static_cast<std::size_t>(y)];
+    if (spans.count == 0) return;
+    const std::int64_t nx = grid.dims[0], nxy = nx * grid.dims[1];
+    constexpr int kEvery = 4;  // pixels; below a cache line of cells at any spacing we use
+    std::int64_t q[3], d[3];
+    const int begin = spans.spans[0].begin, end = spans.spans[spans.count - 1].end;
+    for (int a = 0; a < 3; ++a) {
+      q[a] = f.origin_run[a] + y * f.step_y_run[a] + begin * f.step_x_run[a] + kRunOne / 2;
+      d[a] = kEvery * f.step_x_run[a];
+    }
+    const float* a = acc.data();
+    for (int x = begin; x <= end; x += kEvery) {
+      const int i = run_cell(q[0]), j = run_cell(q[1]), k = run_cell(q[2]);
+      if (i >= box.lo[0] && i <= box.hi[0] && j >= box.lo[1] && j <= box.hi[1] && k >= box.lo[2] && k <= box.hi[2])
+        __builtin_prefetch(a + 2 * (k * nxy + j * nx + i), 1, 3);
+      q[0] += d[0];
+      q[1] += d[1];
+      q[2] += d[2];
+    }
+  }
+
+  void paste(const std::uint8_t* pixels, const FramePlacement& f, const Box& box, Scratch& scratch_space) {
     const bool linear = options.interpolation == Interpolation::kLinear;
     const bool igsio = options.arithmetic == Arithmetic::kIgsioCompatible;
-    const bool int32_index = grid.voxel_count() <= std::numeric_limits<std::int32_t>::max();
+    // NN rounds to the nearest voxel: floor of the position plus half a voxel.
+    const std::int64_t shift = linear ? 0 : kRunOne / 2;
     for (int y = 0; y < height; ++y) {
       const RowSpans& spans = mask.rows[static_cast<std::size_t>(y)];
       if (spans.count == 0) continue;
@@ -427,6 +443,13 @@ struct Compounder::Impl {
                            f.origin[2] + y * f.step_y[2]};
       const int pi[3] = {f.origin_fixed[0] + y * f.step_y_fixed[0], f.origin_fixed[1] + y * f.step_y_fixed[1],
                          f.origin_fixed[2] + y * f.step_y_fixed[2]};
+      RowLine line;
+      for (int a = 0; a < 3; ++a) {
+        line.origin[a] = f.origin_run[a] + y * f.step_y_run[a] + shift;
+        line.step[a] = f.step_x_run[a];
+        line.inverse_step[a] = f.inverse_step_x_run[a];
+      }
+      if (!igsio) prefetch_row(f, y + kPrefetchRows, box);
       const std::uint8_t* row = pixels + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
       for (int s = 0; s < spans.count; ++s) {
         int first = 0, last = -1;
@@ -439,11 +462,13 @@ struct Compounder::Impl {
             linear ? linear_igsio<mode>(row, first, last, pi, f.step_x_fixed, box)
                    : nn_igsio<mode>(row, first, last, pi, f.step_x_fixed, box);
           } else if (linear) {
-            linear_exact<mode>(row, first, last, p, f.step_x, box);
-          } else if (int32_index) {
-            nn_runs<mode>(row, first, last, p, f.step_x, box, index);
+            if constexpr (mode == Compounding::kMean) {
+              linear_mean_fixed(row, first, last, line, box, scratch_space);
+            } else {
+              linear_edge_pixels<mode>(row, first, last, line, box);
+            }
           } else {
-            nn_exact<mode>(row, first, last, p, f.step_x, box);
+            nn_fixed<mode>(row, first, last, line, box, scratch_space);
           }
         };
         switch (options.compounding) {
@@ -483,6 +508,8 @@ Compounder::Compounder(const VolumeGrid& grid, const ReconstructionOptions& opti
   s.height = height;
   s.mask = make_clip_mask(width, height, options.clip, options.fan);
   const auto n = static_cast<std::size_t>(grid.voxel_count());
+  s.acc.reserve(2 * n);
+  advise_huge_pages(s.acc.data(), 2 * n * sizeof(float));
   s.acc.assign(2 * n, 0.0f);
   s.scratch.resize(static_cast<std::size_t>(std::max(1, options.threads)));
   s.voxel_from_world = grid.voxel_from_world();
@@ -508,6 +535,10 @@ void Compounder::add_frame(const std::uint8_t* pixels, const Eigen::Matrix4d& re
     f.step_x_fixed[a] = to_fixed(m(a, 0));
     f.step_y_fixed[a] = to_fixed(m(a, 1));
     f.origin_fixed[a] = to_fixed(m(a, 3));
+    f.origin_run[a] = to_run_fixed(m(a, 3));
+    f.step_x_run[a] = to_run_fixed(m(a, 0));
+    f.step_y_run[a] = to_run_fixed(m(a, 1));
+    f.inverse_step_x_run[a] = f.step_x_run[a] == 0 ? 0.0 : 1.0 / std::fabs(static_cast<double>(f.step_x_run[a]));
   }
   // Fixed-point positions must fit an int for every pixel; frames that far off the
   // grid cannot contribute anyway.

@@ -3,7 +3,10 @@
 //
 // Splatting is pixel-driven (each selected pixel goes to its nearest voxel, or is spread
 // over its 8 neighbours with trilinear weights) like PLUS/IGSIO, with the same pixel
-// selection and grid, so PLUS configs give comparable volumes.
+// selection and grid, so PLUS configs give comparable volumes. Rows are walked as runs
+// of pixels sharing a voxel cell (row_runs.h, 32.32 fixed-point positions): NN adds a
+// run's prefix-summed pixels in one update, linear gathers a run's 8 corner sums in
+// registers; accumulator cells a few rows ahead are prefetched.
 //
 // Accumulators: per voxel a float value channel and a float weight channel (8 bytes),
 // so nothing saturates however many pixels land in a voxel (IGSIO's 16-bit buffer

@@ -5,8 +5,7 @@
 // identical output for any thread count.
 //  - kStick reproduces IGSIO's STICK filter: 13 line directions, the best line (by
 //    1 / length) whose two ends hit within stick_length voxels, value interpolated
-//    between them. Voxels with no hit within stick_length - 2 in a box are skipped
-//    without searching, which is where most of the speed comes from.
+//    between them; from distance maps rather than a search (stick_fill.h).
 //  - kBoxAverage: the mean of the hit voxels in a kernel_size^3 box, when more than
 //    min_support of the box is hit; separable running sums, so the cost does not grow
 //    with the kernel.

@@ -53,11 +53,13 @@ ResliceOutput reslice(const Volume8& volume, const ReslicePlane& plane, const st
   const Eigen::Vector3d sx = vox.topLeftCorner<3, 3>() * plane.step_x;
   const Eigen::Vector3d sy = vox.topLeftCorner<3, 3>() * plane.step_y;
   ResliceOutput out;
+  out.samples = cv::Mat::zeros(plane.height, plane.width, CV_32FC1);
   out.image = cv::Mat::zeros(plane.height, plane.width, CV_8UC1);
   out.valid = cv::Mat::zeros(plane.height, plane.width, CV_8UC1);
   const int nx = g.dims[0], ny = g.dims[1], nz = g.dims[2];
   const std::uint8_t* data = volume.voxels.data();
   for (int r = 0; r < plane.height; ++r) {
+    auto* sample = out.samples.ptr<float>(r);
     auto* img = out.image.ptr<std::uint8_t>(r);
     auto* ok = out.valid.ptr<std::uint8_t>(r);
     for (int c = 0; c < plane.width; ++c) {
@@ -79,6 +81,7 @@ ResliceOutput reslice(const Volume8& volume, const ReslicePlane& plane, const st
         v += w[q] * data[idx[q]];
         if (hit != nullptr && w[q] > 0 && !(*hit)[static_cast<std::size_t>(idx[q])]) all_hit = false;
       }
+      sample[c] = static_cast<float>(v);
       img[c] = static_cast<std::uint8_t>(std::min(255.0, v + 0.5));
       ok[c] = all_hit ? 255 : 0;
     }

@@ -30,7 +30,8 @@ ReslicePlane plane_from_normal(const Eigen::Vector3d& center, const Eigen::Vecto
 ReslicePlane plane_from_frame(const Eigen::Matrix4d& reference_from_pixel, int width, int height);
 
 struct ResliceOutput {
-  cv::Mat image;  // CV_8UC1, width x height
+  cv::Mat samples;  // CV_32FC1, width x height: the interpolated value, 0 outside the volume
+  cv::Mat image;    // CV_8UC1: samples rounded
   cv::Mat valid;  // CV_8UC1, 255 where all 8 neighbour voxels exist (and, with `hit`, were hit)
 };
 

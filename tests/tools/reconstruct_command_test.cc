@@ -31,12 +31,58 @@ TEST(SkinmapCli, ReconstructPlanarWritesTheSpecOutputs) {
   EXPECT_GT(volume.voxels.size(), 1000000u);
 }
 
-TEST(SkinmapCli, ReconstructRefusesWhatThisBuildCannotDoYet) {
+TEST(SkinmapCli, ReconstructSlamWritesTheSkinMapAndRelocalizeUsesIt) {
   SKINMAP_REQUIRE_SHARED_DATA(session, "sessions/plane-natural-linear");
   testing::TempDir dir;
-  const auto slam = testing::run_skinmap({"reconstruct", session.string(), "--out", (dir / "o").string(), "--method", "slam"});
-  EXPECT_EQ(slam.exit_code, 2);
-  EXPECT_NE(slam.err.find("--method planar"), std::string::npos) << slam.err;
+  const auto built = testing::run_skinmap({"reconstruct", session.string(), "--out", (dir / "map").string()});
+  ASSERT_EQ(built.exit_code, 0) << built.out << built.err;
+  EXPECT_NE(built.out.find("slam method, metric scale"), std::string::npos) << built.out;
+  const PosesFile poses = read_poses_file(dir / "map/poses.json");
+  ASSERT_EQ(poses.frames.size(), 40u);
+  EXPECT_EQ(poses.scale, PoseScale::kMetric);
+  for (const auto& f : poses.frames) EXPECT_TRUE(f.tracked && f.world_from_image && f.world_from_camera);
+  const Report report = read_report_file(dir / "map/report.json");
+  EXPECT_EQ(report.method, "slam");
+  ASSERT_TRUE(report.marker_fit_residual_mm);
+  EXPECT_LT(*report.marker_fit_residual_mm, 0.05);
+  EXPECT_TRUE(std::filesystem::exists(dir / "map/skin_map.bin"));
+  EXPECT_TRUE(std::filesystem::exists(dir / "map/volume.mha"));
+
+  // The same skin seen again: every frame is found in the map, where SLAM put it.
+  const auto found = testing::run_skinmap({"--json", "relocalize", "--map", (dir / "map").string(), "--session",
+                                           session.string(), "--out", (dir / "again").string()});
+  ASSERT_EQ(found.exit_code, 0) << found.out << found.err;
+  const PosesFile again = read_poses_file(dir / "again/poses.json");
+  ASSERT_EQ(again.frames.size(), 40u);
+  EXPECT_EQ(again.scale, PoseScale::kMetric);
+  for (std::size_t i = 0; i < 40; ++i) {
+    ASSERT_TRUE(again.frames[i].tracked) << i;
+    EXPECT_LT(translation_distance(*again.frames[i].world_from_camera, *poses.frames[i].world_from_camera), 0.1) << i;
+  }
+  std::string last = found.out.substr(0, found.out.find_last_not_of('\n') + 1);
+  last = last.substr(last.rfind('\n') + 1);
+  const auto result = nlohmann::json::parse(last);
+  EXPECT_EQ(result["type"], "result");
+  EXPECT_GT(result["mean_precision"].get<double>(), 0.8);
+}
+
+TEST(SkinmapCli, RelocalizeExplainsAMissingMap) {
+  SKINMAP_REQUIRE_SHARED_DATA(session, "sessions/plane-natural-linear");
+  testing::TempDir dir;
+  const auto result = testing::run_skinmap(
+      {"relocalize", "--map", (dir / "nothing").string(), "--session", session.string(), "--out", (dir / "o").string()});
+  EXPECT_EQ(result.exit_code, 2);
+  EXPECT_NE(result.err.find("skin_map.bin"), std::string::npos) << result.err;
+  EXPECT_NE(result.err.find("skinmap reconstruct"), std::string::npos) << result.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "o/poses.json"));
+}
+
+TEST(SkinmapCli, ReconstructRefusesFusionUntilItExists) {
+  SKINMAP_REQUIRE_SHARED_DATA(session, "sessions/plane-natural-linear");
+  testing::TempDir dir;
+  const auto fused = testing::run_skinmap({"reconstruct", session.string(), "--out", (dir / "o").string(), "--fusion", "on"});
+  EXPECT_EQ(fused.exit_code, 2);
+  EXPECT_NE(fused.err.find("--fusion off"), std::string::npos) << fused.err;
   EXPECT_FALSE(std::filesystem::exists(dir / "o/poses.json"));
 }
 

@@ -15,6 +15,10 @@ TEST(SkinmapSimulate, HelpStatesMemory) {
   EXPECT_EQ(r.exit_code, 0);
   EXPECT_NE(r.out.find("Memory"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("--visit"), std::string::npos) << r.out;
+  for (const char* realism : {"--gel-drift", "--gel-renewal-s", "--skin-motion-mm", "--focus-breathing-mm",
+                              "--led-beam", "--scattering-mm", "--surface-reflectance"}) {
+    EXPECT_NE(r.out.find(realism), std::string::npos) << realism;
+  }
 }
 
 TEST(SkinmapSimulate, WritesAValidSessionAndAPreview) {
@@ -39,6 +43,9 @@ TEST(SkinmapSimulate, BadOptionsAreUsageErrors) {
   EXPECT_EQ(tone.exit_code, 2);
   EXPECT_NE(tone.err.find("texture.tone"), std::string::npos) << tone.err;
   EXPECT_EQ(run_skinmap({"simulate", "--out", (dir / "s").string(), "--surface", "sphere"}).exit_code, 2);
+  const auto drift = run_skinmap({"simulate", "--out", (dir / "s").string(), "--gel-drift", "1.5"});
+  EXPECT_EQ(drift.exit_code, 2);
+  EXPECT_NE(drift.err.find("camera.gel_drift"), std::string::npos) << drift.err;
   EXPECT_EQ(run_skinmap({"simulate", "--out", (dir / "s").string(), "--texture", "/no/such.png"}).exit_code, 2);
 }
 

@@ -28,5 +28,9 @@ CommandRunner add_calibrate_command(CLI::App& app, const GlobalOptions& global);
 CommandRunner add_reconstruct_command(CLI::App& app, const GlobalOptions& global);
 CommandRunner add_features_command(CLI::App& app, const GlobalOptions& global);
 CommandRunner add_compound_command(CLI::App& app, const GlobalOptions& global);
+CommandRunner add_reslice_command(CLI::App& app, const GlobalOptions& global);
+CommandRunner add_relocalize_command(CLI::App& app, const GlobalOptions& global);
+CommandRunner add_serve_command(CLI::App& app, const GlobalOptions& global);
+CommandRunner add_clinic_command(CLI::App& app, const GlobalOptions& global);
 
 }  // namespace skinmap::cli

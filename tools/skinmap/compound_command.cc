@@ -10,6 +10,8 @@
 #include "engine/io/poses_file.h"
 #include "engine/io/session_bundle.h"
 #include "engine/surface/surface.h"
+#include "engine/io/session_write.h"
+#include "engine/volume/leave_out.h"
 #include "engine/volume/plus_config.h"
 #include "engine/volume/plus_frame_source.h"
 #include "engine/volume/reconstruct.h"
@@ -32,7 +34,23 @@ struct CompoundOptions {
   std::uint64_t max_memory_mb = 0;
   std::string vti, surface_stl, surface_vtp, seed_mm;
   double threshold = -1.0, smooth_mm = 0.0;
+  int leave_out = 0;
+  std::string validation_out;
 };
+
+// The leave-out report: per frame and summary; NaN (no comparable pixels) as null.
+nlohmann::json leave_out_json(const LeaveOutResult& v, int every) {
+  const auto number = [](double x) { return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(); };
+  nlohmann::json frames = nlohmann::json::array();
+  for (const LeftOutFrame& f : v.frames)
+    frames.push_back({{"frame", f.frame}, {"ncc", number(f.ncc)}, {"compared_pixels", f.compared_pixels}});
+  return {{"every", every},
+          {"frames_left_out", v.frames.size()},
+          {"frames_compared", v.frames_compared},
+          {"mean_ncc", number(v.mean_ncc)},
+          {"min_ncc", number(v.min_ncc)},
+          {"frames", frames}};
+}
 
 // "X,Y,Z" in mm; false when malformed.
 bool parse_point(const std::string& text, Eigen::Vector3d& point) {
@@ -100,15 +118,39 @@ int run_compound(const CompoundOptions& o, const GlobalOptions& global) {
     return kExitUsage;
   }
 
+  if (o.leave_out == 1 || o.leave_out < 0) {
+    std::fprintf(stderr, "skinmap compound: --validate-leave-out needs K >= 2 (every K-th frame is left out)\n");
+    return kExitUsage;
+  }
+  if (!o.validation_out.empty() && o.leave_out == 0) {
+    std::fprintf(stderr, "skinmap compound: --validation-out needs --validate-leave-out K\n");
+    return kExitUsage;
+  }
   ReconstructionResult result;
+  std::optional<LeaveOutResult> validation;
+  const auto run = [&](FrameSource& source) {
+    if (o.leave_out == 0) {
+      result = reconstruct(source, options, grid, progress);
+      return;
+    }
+    LeaveOutOptions lo;
+    lo.every = o.leave_out;
+    validation = validate_leave_out(source, options, lo, grid, progress);
+    result = std::move(validation->reconstruction);
+  };
   if (from_session) {
     SessionBundle bundle = SessionBundle::open(o.session, BundleOptions{}, progress);
     const PosesFile poses = read_poses_file(o.poses);
     SessionFrameSource source(bundle, poses);
-    result = reconstruct(source, options, grid, progress);
+    run(source);
   } else {
     PlusFrameSource source(o.plus, config->image_to_probe);
-    result = reconstruct(source, options, grid, progress);
+    run(source);
+  }
+  nlohmann::json validation_json;
+  if (validation) {
+    validation_json = leave_out_json(*validation, o.leave_out);
+    if (!o.validation_out.empty()) write_json_file(o.validation_out, validation_json);
   }
   const CompoundedVolume& c = result.compounded;
   write_volume(o.out, make_volume8(c.grid, c.voxels));
@@ -146,7 +188,8 @@ int run_compound(const CompoundOptions& o, const GlobalOptions& global) {
                      {"saturated_voxels", c.saturated_voxels},
                      {"accumulator_bytes", result.accumulator_bytes},
                      {"surface_volume_ml", want_surface ? nlohmann::json(measures.volume_ml) : nlohmann::json()},
-                     {"surface_area_mm2", want_surface ? nlohmann::json(measures.area_mm2) : nlohmann::json()}});
+                     {"surface_area_mm2", want_surface ? nlohmann::json(measures.area_mm2) : nlohmann::json()},
+                     {"leave_out", validation_json}});
   } else {
     std::printf("%s: %dx%dx%d voxels at %.3g mm, origin (%.4f, %.4f, %.4f); %d frames (%d without pose); "
                 "%.1f%% of voxels hit or filled (%lld filled)\n",
@@ -156,6 +199,9 @@ int run_compound(const CompoundOptions& o, const GlobalOptions& global) {
     if (want_surface)
       std::printf("surface: %.4f ml, %.1f mm2, %lld triangles\n", measures.volume_ml, measures.area_mm2,
                   static_cast<long long>(measures.triangles));
+    if (validation)
+      std::printf("leave-out (every %d): %zu frames left out, %d compared, NCC mean %.4f, min %.4f\n", o.leave_out,
+                  validation->frames.size(), validation->frames_compared, validation->mean_ncc, validation->min_ncc);
   }
   return kExitOk;
 }
@@ -196,6 +242,10 @@ CommandRunner add_compound_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--threshold", o->threshold, "Segmentation: grey level of the structure's boundary (0-255)");
   cmd->add_option("--seed-mm", o->seed_mm, "Segmentation: X,Y,Z (mm, volume frame) inside the structure to grow from");
   cmd->add_option("--smooth-mm", o->smooth_mm, "Segmentation: Gaussian sigma in mm before thresholding (default 0)");
+  cmd->add_option("--validate-leave-out", o->leave_out,
+                  "Leave frames K-1, 2K-1, ... out, reslice the volume at their poses and report the normalized "
+                  "cross-correlation with them (thesis 6.3.4); --out gets the volume without them");
+  cmd->add_option("--validation-out", o->validation_out, "Write the leave-out report (per frame NCC) as JSON");
   return [o, &global] { return run_compound(*o, global); };
 }
 

@@ -35,6 +35,10 @@ int main(int argc, char** argv) {
   runners["reconstruct"] = add_reconstruct_command(app, global);
   runners["features"] = add_features_command(app, global);
   runners["compound"] = add_compound_command(app, global);
+  runners["reslice"] = add_reslice_command(app, global);
+  runners["relocalize"] = add_relocalize_command(app, global);
+  runners["serve"] = add_serve_command(app, global);
+  runners["clinic"] = add_clinic_command(app, global);
 
   try {
     app.parse(argc, argv);

@@ -20,6 +20,7 @@ struct ReconstructCommandOptions {
   std::string method = "auto";
   std::string fusion = "off";
   std::string grey = "Y";
+  bool loop_closure = true;
   int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   SessionReconstructionOptions reconstruction;
 };
@@ -36,7 +37,11 @@ int run_reconstruct(ReconstructCommandOptions& options, const GlobalOptions& glo
                                   : options.method == "slam" ? ReconstructionMethod::kSlam
                                                              : ReconstructionMethod::kAuto;
   options.reconstruction.planar.features.grey = *grey_channel_from_string(options.grey);
+  options.reconstruction.slam.features.grey = options.reconstruction.planar.features.grey;
+  options.reconstruction.slam.features.clahe = options.reconstruction.planar.features.clahe;
   options.reconstruction.volume.threads = options.threads;
+  options.reconstruction.slam.threads = options.threads;
+  options.reconstruction.slam.loop_closure.enabled = options.loop_closure;
   SessionBundle bundle = SessionBundle::open(options.bundle, {}, progress);
   const ReconstructionSummary summary = reconstruct_session(bundle, options.reconstruction, options.out, progress);
   if (global.json) {
@@ -44,9 +49,11 @@ int run_reconstruct(ReconstructCommandOptions& options, const GlobalOptions& glo
                      {"frames", summary.frames}, {"tracked", summary.tracked},
                      {"scale", summary.metric ? "metric" : "arbitrary"}});
   } else {
-    std::printf("%s: %zu of %zu frames tracked (%s method, %s scale); wrote poses.json, report.json, volume.mha\n",
+    const bool slam = summary.method == "slam";
+    std::printf("%s: %zu of %zu frames tracked (%s method, %s scale); wrote poses.json, report.json%s%s\n",
                 options.out.c_str(), summary.tracked, summary.frames, summary.method.c_str(),
-                summary.metric ? "metric" : "arbitrary");
+                summary.metric ? "metric" : "arbitrary", summary.tracked > 0 ? ", volume.mha" : "",
+                slam && summary.tracked > 0 ? ", skin_map.bin" : "");
   }
   return summary.tracked > 0 ? kExitOk : kExitFailure;
 }
@@ -59,8 +66,9 @@ CommandRunner add_reconstruct_command(CLI::App& app, const GlobalOptions& global
   cmd->footer(
       "Writes DIR/poses.json (one entry per input frame; tracked: false where a frame could not be\n"
       "localised) and DIR/report.json (per-frame matches, inliers, errors, stage times).\n"
-      "auto uses planar tracking until skin SLAM lands. The scale is metric when the session has a\n"
-      "marker block and the marker is found, arbitrary otherwise.");
+      "Skin SLAM (auto, slam) also writes DIR/skin_map.bin for `skinmap relocalize`; planar assumes\n"
+      "near-planar skin. The scale is metric when the session has a marker block and the marker is\n"
+      "found in views with enough parallax, arbitrary otherwise.");
   cmd->add_option("BUNDLE", options->bundle, "Session folder, or a .tar, .tar.gz or .zip of one")->required();
   cmd->add_option("--out", options->out, "Output folder")->required();
   cmd->add_option("--method", options->method, "auto, planar or slam")
@@ -75,9 +83,10 @@ CommandRunner add_reconstruct_command(CLI::App& app, const GlobalOptions& global
   cmd->add_option("--clahe-clip", options->reconstruction.planar.features.clahe.clip_limit, "CLAHE clip limit")
       ->capture_default_str();
   cmd->add_option("--min-inliers", options->reconstruction.planar.min_inliers,
-                  "Fewest homography inliers for a tracked frame")
+                  "Planar: fewest homography inliers for a tracked frame")
       ->capture_default_str();
-  cmd->add_option("--threads", options->threads, "Compounding threads (the volume does not depend on it)")
+  cmd->add_flag("!--no-loop-closure", options->loop_closure, "Skin SLAM without loop closure (the thesis' scheme)");
+  cmd->add_option("--threads", options->threads, "Feature, bundle adjustment and compounding threads (the volume does not depend on it)")
       ->check(CLI::Range(1, 256))
       ->capture_default_str();
   cmd->add_flag("!--no-reanchor", options->reconstruction.planar.reanchor,

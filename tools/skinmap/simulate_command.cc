@@ -76,11 +76,18 @@ CommandRunner add_simulate_command(CLI::App& app, const GlobalOptions& global) {
       "Deterministic for a seed. --seed fixes the patient (skin, marker, phantom); --visit K\n"
       "rescans the same patient (keep --surface, --texture, --length-mm) with another path\n"
       "start, heading, exposure, lighting, gel and noise, in the same world frame.\n"
-      "Memory: the skin texture mip pyramid, about 8 bytes per texel: (length + 100 mm) x\n"
-      "80 mm / texel^2, ~85 MB at the default 80 mm and 0.04 mm; plus the phantom's two\n"
-      "speckle tiles, a fixed 28 MB whatever the length; plus the gel's slope map (16 bytes\n"
-      "per 0.08 mm cell, ~30 MB); plus a few MB per frame in flight. Building the texture\n"
-      "needs about 3x its pyramid transiently (peak ~400 MB at the defaults).\n"
+      "Realism between frames (a real probe never sees the same skin twice the same way):\n"
+      "the gel drifts over the skin (--gel-drift) and its film re-forms (--gel-renewal-s),\n"
+      "the tissue moves (--skin-motion-mm), the focus breathes and with it the image scale\n"
+      "(--focus-breathing-mm), the LED's beam moves with the probe (--led-beam); light\n"
+      "scatters under the skin (--scattering-mm) and the stratum corneum veils the pigment\n"
+      "(--surface-reflectance). Set any to 0 to switch it off.\n"
+      "Memory: the skin texture mip pyramid covers only the skin this visit's camera sees\n"
+      "(the skin is defined by position, so visits still agree), about 8 bytes per texel:\n"
+      "(length + 36 mm) x 34 mm / texel^2 for a linear path, ~20 MB at the default 80 mm\n"
+      "and 0.04 mm; plus the phantom's two speckle tiles, a fixed 28 MB whatever the\n"
+      "length; plus the gel's periodic slope tile (6 MB); plus a few MB per frame in\n"
+      "flight. Building the texture needs about 10x its pyramid transiently.\n"
       "Exit code 0: written; 1: failure; 2: usage.");
   cmd->add_option("--out", a->out, "Output session folder")->required();
   cmd->add_flag("--overwrite", o.overwrite, "Replace a session already in --out");
@@ -105,6 +112,20 @@ CommandRunner add_simulate_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--tremor-mm", o.path.tremor_mm, "Hand tremor amplitude")->capture_default_str();
   cmd->add_option("--exposure", o.camera.exposure_level, "Exposure level 1..4 (x2 per level)")->capture_default_str();
   cmd->add_option("--aperture-mm", o.camera.aperture_mm, "Lens aperture (defocus blur)")->capture_default_str();
+  cmd->add_option("--gel-drift", o.camera.gel_drift, "Gel drift over the skin, fraction of the probe's speed")
+      ->capture_default_str();
+  cmd->add_option("--gel-renewal-s", o.camera.gel_renewal_s, "Time over which the gel film's ripples re-form")
+      ->capture_default_str();
+  cmd->add_option("--skin-motion-mm", o.camera.skin_motion_mm, "RMS tissue motion (pulse, breathing)")
+      ->capture_default_str();
+  cmd->add_option("--focus-breathing-mm", o.camera.focus_breathing_mm, "Focus hunting amplitude (0: fixed focus)")
+      ->capture_default_str();
+  cmd->add_option("--led-beam", o.camera.led_beam_exponent, "LED beam cos^m exponent (0: uniform)")
+      ->capture_default_str();
+  cmd->add_option("--scattering-mm", o.texture.scattering_mm, "Subsurface diffusion length of red light")
+      ->capture_default_str();
+  cmd->add_option("--surface-reflectance", o.texture.surface_reflectance, "Stratum corneum back-scatter")
+      ->capture_default_str();
   cmd->add_option("--gain-db", o.ultrasound.gain_db, "Ultrasound gain")->capture_default_str();
   cmd->add_flag("--calibration", o.calibration, "Also write calibration/ checkerboard and single-wall recordings");
   cmd->add_flag("--no-marker", a->no_marker, "No scale marker (the session then has arbitrary scale)");

@@ -1,2 +1,3 @@
-skinmap_test(skinmap_calibration_tests SOURCES camera_calibration_test.cc
+skinmap_test(skinmap_calibration_tests SOURCES camera_calibration_test.cc wall_line_extraction_test.cc
+  ultrasound_calibration_test.cc
   LIBS skinmap_calibration skinmap_io skinmap_simulation)

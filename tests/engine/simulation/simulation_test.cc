@@ -88,7 +88,19 @@ struct DarkRegion {
 DarkRegion measure_dark_region(const cv::Mat& grey, const cv::Point& centre, int radius) {
   const cv::Rect box = cv::Rect(centre.x - radius, centre.y - radius, 2 * radius, 2 * radius) &
                        cv::Rect(0, 0, grey.cols, grey.rows);
-  const cv::Mat roi = grey(box);
+  // Flat-fielded first: the probe's light falls off across the marker, which would
+  // pull a threshold's edge towards the darker side. The skin's brightness without
+  // the ink is a closing wider than the square, smoothed.
+  cv::Mat background, flat;
+  const int k = 2 * radius + 1;
+  cv::morphologyEx(grey, background, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(k, k)));
+  cv::GaussianBlur(background, background, cv::Size(0, 0), radius / 2.0);
+  cv::Mat grey_f, background_f;
+  grey.convertTo(grey_f, CV_32F);
+  background.convertTo(background_f, CV_32F);
+  cv::divide(grey_f, cv::max(background_f, 1.0f), flat, 200.0);
+  flat.convertTo(flat, CV_8U);
+  const cv::Mat roi = flat(box);
   double ink = 0.0, skin = 0.0;
   cv::minMaxLoc(roi, &ink, &skin);
   std::vector<std::uint8_t> v(roi.begin<std::uint8_t>(), roi.end<std::uint8_t>());
@@ -136,13 +148,16 @@ Eigen::Vector2d polygon_centroid(const std::vector<Eigen::Vector2d>& p) {
 TEST(Simulate, MarkerProjectsOntoTheRenderedMarker) {
   for (const SurfaceType s : {SurfaceType::kPlane, SurfaceType::kCylinder}) {
     // Hairs or a glint on the ink would change the dark region, not the true square; so
-    // would refraction in the gel's streaks (it shifts the seen skin by ~1 px, as on a
-    // real probe), which is not the ground truth's geometry under test here.
+    // would refraction in the gel's ridges (it shifts the seen skin by ~1 px, as on a
+    // real probe), the tissue's motion (~1 px) and focus breathing (image scale +-0.5%),
+    // none of which is the ground truth's geometry under test here.
     SimulationOptions o = small_options(s);
     o.texture.hairs_per_cm2 = 0.0;
     o.camera.gel_specular = 0.0;
     o.camera.gel_film_specular = 0.0;
     o.camera.gel_thickness_mm = 0.0;
+    o.camera.skin_motion_mm = 0.0;
+    o.camera.focus_breathing_mm = 0.0;
     const SimulatedScene scene(o);
     ASSERT_NE(scene.marker(), nullptr);
     double worst_centre = 0.0, worst_area = 0.0;
@@ -185,6 +200,8 @@ TEST(Simulate, TiltAndRotationPathsKeepTheMarkerOnItsProjection) {
     o.camera.gel_specular = 0.0;
     o.camera.gel_film_specular = 0.0;
     o.camera.gel_thickness_mm = 0.0;
+    o.camera.skin_motion_mm = 0.0;
+    o.camera.focus_breathing_mm = 0.0;
     const SimulatedScene scene(o);
     double worst = 0.0;
     int seen = 0;
@@ -343,11 +360,13 @@ MatchStats sift_matches(const cv::Mat& bgr0, const cv::Mat& bgr1) {
   return s;
 }
 
-// Measured (seed 10 + tone, frames 2 and 12): at level 3 about 780/640/280/110 matches
-// with inlier ratios 0.89/0.93/0.78/0.70 for tones 1..4. The thesis reports hundreds
-// of matches and ratios of 0.35-0.45 on real forearms: the simulator now has the
-// thesis's trend with exposure and the match counts for light and medium skin, but
-// its wrong matches are still too few; the bounds below are what it achieves.
+// Measured (seed 10 + tone, frames 2 and 12): at level 3 217/165/152/86 matches with
+// inlier ratios 0.59/0.61/0.61/0.58 for tones 1..4 (before the gel drifted and stayed
+// lumpy, the film re-formed, the tissue moved and the focus breathed: 780/640/280/110
+// and 0.89/0.93/0.78/0.70). The thesis reports hundreds of matches and ratios of
+// 0.35-0.45 on real forearms: the simulator has the thesis's trend with exposure and
+// tone and is nearer its ratios, but still finds too few wrong matches and somewhat
+// too few matches; the bounds are what the modelled physics gives, with a margin.
 TEST(Simulate, NaturalSkinGivesSiftMatchesInTheThesisRange) {
   double ratio_sum = 0.0;
   for (int tone = 1; tone <= 4; ++tone) {
@@ -359,9 +378,9 @@ TEST(Simulate, NaturalSkinGivesSiftMatchesInTheThesisRange) {
     const MatchStats s = sift_matches(scene.render_camera(2), scene.render_camera(12));
     std::printf("[ measure ] tone %d level 3: %zu matches, %d inliers, inlier ratio %.3f\n", tone, s.matches,
                 s.inliers, s.ratio());
-    EXPECT_GE(s.matches, tone <= 3 ? 250u : 100u) << "tone " << tone;
+    EXPECT_GE(s.matches, tone <= 2 ? 140u : tone == 3 ? 110u : 60u) << "tone " << tone;
     EXPECT_GT(s.ratio(), 0.3) << "tone " << tone;
-    EXPECT_LT(s.ratio(), 0.95) << "tone " << tone;
+    EXPECT_LT(s.ratio(), 0.72) << "tone " << tone;
     ratio_sum += s.ratio();
     if (tone == 2) {
       // Thesis 3.2.1: a longer exposure (higher SNR) gives more correspondences and
@@ -379,7 +398,7 @@ TEST(Simulate, NaturalSkinGivesSiftMatchesInTheThesisRange) {
     }
   }
   // Well below the ~0.93 of a noise-free, gel-free rendering.
-  EXPECT_LT(ratio_sum / 4, 0.88);
+  EXPECT_LT(ratio_sum / 4, 0.66);
 }
 
 TEST(Simulate, VisitsShareThePatientButNotThePath) {
@@ -390,6 +409,26 @@ TEST(Simulate, VisitsShareThePatientButNotThePath) {
   EXPECT_EQ(first.ground_truth().extra["marker"], second.ground_truth().extra["marker"]);
   EXPECT_EQ(first.ground_truth().inclusions, second.ground_truth().inclusions);
   EXPECT_GT(translation_distance(first.world_from_camera(0), second.world_from_camera(0)), 0.2);
+}
+
+TEST(Simulate, SkinTextureIsDefinedByPositionSoAnyRegionAgrees) {
+  // Two visits make only the skin each one sees; where their regions overlap the skin
+  // must be the same texel for texel (blurs differ only near a region's own border).
+  TextureOptions t;
+  t.hairs_per_cm2 = 3.0;
+  const MipTexture a = make_skin_texture(t, {0.0, 0.0, 20.0, 12.0}, 7, nullptr);
+  const MipTexture b = make_skin_texture(t, {5.12, 2.56, 30.0, 20.0}, 7, nullptr);
+  const MipTexture other = make_skin_texture(t, {5.12, 2.56, 30.0, 20.0}, 8, nullptr);
+  ASSERT_DOUBLE_EQ(a.u0(), 0.0);
+  ASSERT_DOUBLE_EQ(b.u0(), 5.12);
+  ASSERT_DOUBLE_EQ(b.v0(), 2.56);
+  // Overlap u 5.12-20, v 2.56-12, less 2 mm (50 texels) inside each border.
+  const cv::Rect in_a(128 + 50, 64 + 50, 372 - 100, 236 - 100), in_b(50, 50, 372 - 100, 236 - 100);
+  const double diff = cv::norm(a.level(0)(in_a), b.level(0)(in_b), cv::NORM_INF);
+  const double seeds = cv::norm(a.level(0)(in_a), other.level(0)(in_b), cv::NORM_L1) / in_a.area();
+  std::printf("[ measure ] overlapping regions: max difference %.0f / 65535; other seed: mean %.0f\n", diff, seeds);
+  EXPECT_LE(diff, 2.0);
+  EXPECT_GT(seeds, 500.0);
 }
 
 TEST(Simulate, BadOptionsNameTheField) {

@@ -1,0 +1,446 @@
+// Skin SLAM on simulated sessions (issue 5, thesis 6.3.2): ultrasound image pose errors
+// relative to the first image against ground truth, drift per 10 mm of travel (slope of
+// error over distance), tracked frames, scale error against the marker, and stage
+// times; error against travel distance for the plot (thesis figure 6-11).
+// Baseline in the same run: the same sessions with loop closure and the final global
+// bundle adjustment off (the thesis' incremental scheme).
+//
+// Usage: bench_slam [--quick] [--only NAME] [--length-mm L] [--seed N] [--results DIR]
+// Development aids (environment): SKINMAP_BENCH_SESSION=DIR evaluates one recorded
+// session with ground truth; SKINMAP_BENCH_NO_BASELINE skips the baseline runs;
+// SKINMAP_BENCH_DEBUG prints per-window scale and per-frame errors.
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <thread>
+#include <string>
+#include <vector>
+
+#include "bench/harness/bench_report.h"
+#include "engine/core/log.h"
+#include "engine/geometry/trajectory_error.h"
+#include "engine/simulation/simulator.h"
+#include "engine/io/session_bundle.h"
+#include "engine/slam/frame_tracker.h"
+#include "engine/slam/map_descriptor_index.h"
+#include "engine/slam/skin_slam.h"
+
+namespace {
+
+using namespace skinmap;
+using namespace skinmap::sim;
+
+class SceneFrames : public CameraFrameSource {
+ public:
+  explicit SceneFrames(const SimulatedScene& scene) : scene_(scene) {}
+  std::size_t size() const override { return scene_.frame_count(); }
+  cv::Mat camera_frame(std::size_t index) override { return scene_.render_camera(index); }
+
+ private:
+  const SimulatedScene& scene_;
+};
+
+// The sweep played forwards then backwards: the probe returns over skin it mapped,
+// which is what loop closure is for.
+class ThereAndBack : public CameraFrameSource {
+ public:
+  explicit ThereAndBack(const SimulatedScene& scene) : scene_(scene) {}
+  std::size_t size() const override { return 2 * scene_.frame_count() - 1; }
+  std::size_t scene_index(std::size_t i) const { return i < scene_.frame_count() ? i : size() - 1 - i; }
+  cv::Mat camera_frame(std::size_t index) override { return scene_.render_camera(scene_index(index)); }
+
+ private:
+  const SimulatedScene& scene_;
+};
+
+void there_and_back_case(bench::BenchReport& report, std::uint32_t seed, double length_mm) {
+  SimulationOptions simulation;
+  simulation.seed = seed;
+  simulation.path.type = PathType::kFreehand;
+  simulation.path.length_mm = length_mm;
+  const SimulatedScene scene(simulation);
+  for (const bool loops : {false, true}) {
+    ThereAndBack frames(scene);
+    SlamOptions options;
+    options.marker_size_mm = simulation.marker_size_mm;
+    options.loop_closure.enabled = loops;
+    const SlamResult slam = run_skin_slam(frames, scene.camera(), options, Progress::none());
+    std::vector<std::optional<Rigid3>> estimated;
+    std::vector<Rigid3> truth;
+    int tracked = 0;
+    for (std::size_t i = 0; i < slam.frames.size(); ++i) {
+      const SlamFrame& f = slam.frames[i];
+      tracked += f.tracked ? 1 : 0;
+      estimated.push_back(f.tracked ? std::optional<Rigid3>(f.camera_from_world.inverse() * scene.camera_from_image())
+                                    : std::nullopt);
+      truth.push_back(scene.world_from_image(frames.scene_index(i)));
+    }
+    const auto e = trajectory_error(estimated, truth, !slam.metric);
+    if (!e) continue;
+    const PoseError& last = e->frames.back();
+    const std::string label = std::string("freehand there and back 2 x ") + std::to_string(static_cast<int>(length_mm)) +
+                              " mm" + (loops ? "" : " (no loop closure, baseline)");
+    std::printf("%-48s tracked %d/%zu loops %zu | max %.3f mm %.3f deg | back at the start: %.3f mm %.3f deg\n", label.c_str(),
+                tracked, slam.frames.size(), slam.loops.size(), e->max_translation_mm, e->max_rotation_deg,
+                last.translation_mm, last.rotation_deg);
+    report.add({label + ": max translation error", e->max_translation_mm, "mm", "", "target <= 1 mm with loop closure"});
+    report.add({label + ": max rotation error", e->max_rotation_deg, "deg", "", "target <= 1 deg"});
+    report.add({label + ": error back at the start", last.translation_mm, "mm", "", ""});
+    report.add({label + ": loops closed", static_cast<double>(slam.loops.size()), "", "", ""});
+  }
+}
+
+// Frames rendered once and held decoded, so that timing measures SLAM alone.
+class MemoryFrames : public CameraFrameSource {
+ public:
+  explicit MemoryFrames(const SimulatedScene& scene) {
+    for (std::size_t i = 0; i < scene.frame_count(); ++i) frames_.push_back(scene.render_camera(i));
+  }
+  std::size_t size() const override { return frames_.size(); }
+  cv::Mat camera_frame(std::size_t index) override { return frames_.at(index); }
+
+ private:
+  std::vector<cv::Mat> frames_;
+};
+
+// The thesis' lower-leg scan (table 6.1): 430 frames over ~111 mm. Reports the whole
+// reconstruction's wall time against feature extraction alone on the same frames and
+// threads (the floor any SIFT-based SLAM pays), and the map's memory.
+void speed_case(bench::BenchReport& report, std::uint32_t seed) {
+  SimulationOptions simulation;
+  simulation.seed = seed;
+  simulation.surface = SurfaceType::kCylinder;
+  simulation.path.length_mm = 111.0;
+  simulation.path.speed_mm_s = 2.6;
+  const SimulatedScene scene(simulation);
+  MemoryFrames frames(scene);
+  SlamOptions options;
+  options.marker_size_mm = simulation.marker_size_mm;
+  auto start = std::chrono::steady_clock::now();
+  const FeatureExtractor extractor(options.features, scene.camera());
+  {
+    std::vector<std::thread> pool;
+    for (int t = 0; t < options.threads; ++t) {
+      pool.emplace_back([&, t] {
+        for (std::size_t i = static_cast<std::size_t>(t); i < frames.size(); i += static_cast<std::size_t>(options.threads)) {
+          extractor.extract(frames.camera_frame(i));
+        }
+      });
+    }
+    for (std::thread& t : pool) t.join();
+  }
+  const double features_only = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  start = std::chrono::steady_clock::now();
+  const SlamResult slam = run_skin_slam(frames, scene.camera(), options, Progress::none());
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  int tracked = 0;
+  for (const SlamFrame& f : slam.frames) tracked += f.tracked ? 1 : 0;
+  const double per_1000 = 1000.0 * static_cast<double>(slam.map_bytes) / std::max<std::size_t>(1, slam.map.valid_point_count());
+  const std::string label = "lower-leg-like scan (" + std::to_string(frames.size()) + " frames, 111 mm)";
+  std::printf("%s: %.1f s (features alone %.1f s), tracked %d, keyframes %d, points %zu, map %.1f MB (%.2f MB per 1000 points)\n",
+              label.c_str(), seconds, features_only, tracked, slam.map.keyframe_count(), slam.map.valid_point_count(),
+              slam.map_bytes / 1e6, per_1000 / 1e6);
+  const SlamStageTimes& t = slam.times;
+  std::printf("    stages: features %.1f init %.1f tracking %.1f mapping %.1f loops %.1f global BA %.1f refine %.1f s\n",
+              t.features, t.initialization, t.tracking, t.mapping, t.loop_closure, t.global_adjustment, t.final_refinement);
+  report.add({label + ": SIFT features alone, 2 threads", features_only, "s", "", "baseline, same frames"});
+  report.add_with_ratio({label + ": whole reconstruction, 2 threads", seconds, "s",
+                         label + ": SIFT features alone, 2 threads", "target <= 15 s"});
+  report.add({label + ": tracking", t.tracking, "s", "", ""});
+  report.add({label + ": mapping (keyframes, local bundle adjustment)", t.mapping, "s", "", ""});
+  report.add({label + ": loop closure", t.loop_closure, "s", "", ""});
+  report.add({label + ": global bundle adjustment", t.global_adjustment, "s", "", ""});
+  report.add({label + ": map memory per 1000 points", per_1000 / 1e6, "MB", "",
+              "keyframe features (2500 SIFT descriptors each) dominate"});
+  report.add({label + ": tracked frames", 100.0 * tracked / static_cast<double>(frames.size()), "%", "", ""});
+}
+
+struct Case {
+  std::string name;
+  SimulationOptions simulation;
+};
+
+struct Outcome {
+  SlamResult slam;
+  std::optional<TrajectoryError> error;       // ultrasound image poses, metric as estimated
+  std::optional<TrajectoryError> aligned;     // with the scale fitted, for the scale error
+  double seconds = 0.0;
+};
+
+Outcome run_case(const SimulatedScene& scene, const SlamOptions& options) {
+  SceneFrames frames(scene);
+  Outcome out;
+  const auto start = std::chrono::steady_clock::now();
+  out.slam = run_skin_slam(frames, scene.camera(), options, Progress::none());
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::vector<std::optional<Rigid3>> estimated;
+  std::vector<Rigid3> truth;
+  for (std::size_t i = 0; i < out.slam.frames.size(); ++i) {
+    const SlamFrame& f = out.slam.frames[i];
+    estimated.push_back(f.tracked ? std::optional<Rigid3>(f.camera_from_world.inverse() * scene.camera_from_image())
+                                  : std::nullopt);
+    truth.push_back(scene.world_from_image(i));
+  }
+  out.error = trajectory_error(estimated, truth, !out.slam.metric);
+  out.aligned = trajectory_error(estimated, truth, true);
+  return out;
+}
+
+std::vector<Case> cases(double length_mm, std::uint32_t seed, bool quick) {
+  std::vector<Case> all;
+  auto add = [&](const std::string& name, SurfaceType surface, PathType path, TextureKind texture, int tone) {
+    Case c;
+    c.name = name;
+    c.simulation.seed = seed;
+    c.simulation.surface = surface;
+    c.simulation.path.type = path;
+    c.simulation.path.length_mm = length_mm;
+    c.simulation.texture.kind = texture;
+    c.simulation.texture.tone = tone;
+    all.push_back(c);
+  };
+  add("plane linear natural tone 2", SurfaceType::kPlane, PathType::kLinear, TextureKind::kNatural, 2);
+  if (quick) return all;
+  add("cylinder linear natural tone 2", SurfaceType::kCylinder, PathType::kLinear, TextureKind::kNatural, 2);
+  add("curved freehand natural tone 2", SurfaceType::kCurved, PathType::kFreehand, TextureKind::kNatural, 2);
+  add("plane tilt natural tone 1", SurfaceType::kPlane, PathType::kTilt, TextureKind::kNatural, 1);
+  add("plane rotation natural tone 3", SurfaceType::kPlane, PathType::kRotation, TextureKind::kNatural, 3);
+  add("cylinder freehand natural tone 4", SurfaceType::kCylinder, PathType::kFreehand, TextureKind::kNatural, 4);
+  add("curved linear artificial", SurfaceType::kCurved, PathType::kLinear, TextureKind::kArtificial, 2);
+  if (std::getenv("SKINMAP_BENCH_TEST_CASE") != nullptr) {  // the unit test's tattoo scene
+    Case c;
+    c.name = "test tattoo";
+    c.simulation.seed = 12;
+    c.simulation.surface = SurfaceType::kCurved;
+    c.simulation.texture.kind = TextureKind::kArtificial;
+    c.simulation.marker = false;
+    c.simulation.path.length_mm = 25.0;
+    all.push_back(c);
+    for (const char* effect : {"no gel drift", "no skin motion", "no focus breathing", "none of the three"}) {
+      Case d = c;
+      d.name = std::string("test tattoo, ") + effect;
+      const std::string e = effect;
+      if (e == "no gel drift" || e == "none of the three") d.simulation.camera.gel_drift = 0.0;
+      if (e == "no skin motion" || e == "none of the three") d.simulation.camera.skin_motion_mm = 0.0;
+      if (e == "no focus breathing" || e == "none of the three") d.simulation.camera.focus_breathing_mm = 0.0;
+      all.push_back(d);
+    }
+  }
+  return all;
+}
+
+struct RelocalizationFigures {
+  int frames = 0, found = 0;
+  double precision = 0.0, recall = 0.0, mean_mm = 0.0, mean_deg = 0.0, max_mm = 0.0;
+};
+
+// Each frame of `scene` matched against the whole map with no pose prior (thesis 2.4).
+// Errors against `reference` (camera_from_world in the map's frame for each frame), or
+// nothing where the reference is unknown; keyframes of the map's own session skipped
+// as in the thesis (their descriptors are in the map).
+RelocalizationFigures relocalize_all(const SlamResult& map, const SimulatedScene& scene,
+                                     const std::vector<std::optional<Rigid3>>& reference, bool skip_keyframes) {
+  const SlamOptions defaults;
+  const FeatureExtractor extractor(defaults.features, scene.camera());
+  const MapDescriptorIndex index(map.map, defaults.retrieval);
+  const ViewGeometry view{scene.camera().K(), scene.camera().width(), scene.camera().height()};
+  std::vector<bool> keyframe(scene.frame_count(), false);
+  if (skip_keyframes) {
+    for (const Keyframe& k : map.map.keyframes()) keyframe[k.frame_index] = true;
+  }
+  RelocalizationFigures f;
+  for (std::size_t i = 0; i < scene.frame_count(); ++i) {
+    if (keyframe[i] || !reference[i]) continue;
+    ++f.frames;
+    const FrameFeatures features = extractor.extract(scene.render_camera(i));
+    const FrameLocalization loc = relocalize_frame(map.map, index, features, view, defaults.tracking, false);
+    if (!loc.tracked) continue;
+    ++f.found;
+    const std::size_t visible = points_in_view(map.map, loc.camera_from_world, view.K, view.width, view.height, 0.0).size();
+    f.precision += loc.retrieved > 0 ? static_cast<double>(loc.retrieved_inliers) / loc.retrieved : 0.0;
+    f.recall += visible > 0 ? static_cast<double>(loc.retrieved_inliers) / static_cast<double>(visible) : 0.0;
+    const Rigid3 est = loc.camera_from_world.inverse() * scene.camera_from_image();
+    const Rigid3 ref = reference[i]->inverse() * scene.camera_from_image();
+    const double mm = translation_distance(est, ref);
+    f.mean_mm += mm;
+    f.max_mm = std::max(f.max_mm, mm);
+    f.mean_deg += rotation_distance_deg(est, ref);
+  }
+  if (f.found > 0) {
+    f.precision /= f.found;
+    f.recall /= f.found;
+    f.mean_mm /= f.found;
+    f.mean_deg /= f.found;
+  }
+  return f;
+}
+
+void add_relocalization(bench::BenchReport& report, const std::string& label, const RelocalizationFigures& f) {
+  std::printf("%-48s found %d/%d precision %.3f recall %.3f error mean %.3f mm (max %.3f) %.3f deg\n", label.c_str(), f.found,
+              f.frames, f.precision, f.recall, f.mean_mm, f.max_mm, f.mean_deg);
+  report.add({label + ": frames relocalized", f.frames > 0 ? 100.0 * f.found / f.frames : 0.0, "%", "",
+              "of " + std::to_string(f.frames)});
+  report.add({label + ": precision", f.precision, "", "", "target >= 0.9 (thesis 0.86-0.91)"});
+  report.add({label + ": recall", f.recall, "", "", "target >= 0.3 (thesis 0.05-0.11)"});
+  report.add({label + ": mean translation error", f.mean_mm, "mm", "", "target <= 0.2 (thesis 0.32-0.39)"});
+  report.add({label + ": mean rotation error", f.mean_deg, "deg", "", "target <= 0.3 (thesis 0.42-0.60)"});
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  double length_mm = 60.0;
+  std::uint32_t seed = 7;
+  bool quick = false;
+  std::string only;
+  std::filesystem::path results = bench::default_results_dir();
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--quick") == 0) quick = true;
+    else if (i + 1 < argc && std::strcmp(argv[i], "--only") == 0) only = argv[++i];
+    else if (i + 1 < argc && std::strcmp(argv[i], "--length-mm") == 0) length_mm = std::atof(argv[++i]);
+    else if (i + 1 < argc && std::strcmp(argv[i], "--seed") == 0) seed = static_cast<std::uint32_t>(std::atoi(argv[++i]));
+    else if (i + 1 < argc && std::strcmp(argv[i], "--results") == 0) results = argv[++i];
+  }
+  if (std::getenv("SKINMAP_BENCH_DEBUG") != nullptr) set_log_level(LogLevel::kDebug);
+  if (const char* dir = std::getenv("SKINMAP_BENCH_SESSION"); dir != nullptr) {
+    // Development aid: one recorded session with ground_truth.json, no report written.
+    SessionBundle bundle = SessionBundle::open(dir, {}, Progress::none());
+    BundleCameraFrames frames(bundle);
+    SlamOptions options;
+    options.marker_size_mm = bundle.session().marker ? bundle.session().marker->size_mm : 0.0;
+    const SlamResult slam = run_skin_slam(frames, camera_model(bundle.session()), options, Progress::none());
+    std::vector<std::optional<Rigid3>> estimated;
+    std::vector<Rigid3> truth;
+    const Rigid3 image = camera_from_image(bundle.session());
+    for (std::size_t i = 0; i < slam.frames.size(); ++i) {
+      estimated.push_back(slam.frames[i].tracked ? std::optional<Rigid3>(slam.frames[i].camera_from_world.inverse() * image)
+                                                 : std::nullopt);
+      truth.push_back(bundle.ground_truth()->world_from_camera[i] * image);
+    }
+    const auto e = trajectory_error(estimated, truth, !slam.metric);
+    const auto a = trajectory_error(estimated, truth, true);
+    if (e && a) {
+      std::printf("final BA: residuals %d cameras %d points %d rms %.3f -> %.3f px, dropped %d obs %d pts; times: features %.1f init %.1f track %.1f map %.1f loop %.1f\n",
+                  slam.final_bundle.residuals, slam.final_bundle.cameras, slam.final_bundle.points,
+                  slam.final_bundle.initial_rms_px, slam.final_bundle.final_rms_px, slam.final_bundle.observations_dropped,
+                  slam.final_bundle.points_dropped, slam.times.features, slam.times.initialization, slam.times.tracking,
+                  slam.times.mapping, slam.times.loop_closure);
+      for (std::size_t w = 0; w + 10 <= estimated.size(); w += 10) {
+        const std::vector<std::optional<Rigid3>> est(estimated.begin() + static_cast<long>(w), estimated.begin() + static_cast<long>(w + 10));
+        const std::vector<Rigid3> tru(truth.begin() + static_cast<long>(w), truth.begin() + static_cast<long>(w + 10));
+        if (const auto we = trajectory_error(est, tru, true)) std::printf("  frames %zu-%zu: scale %.4f\n", w, w + 9, we->scale);
+      }
+      std::printf("%s: kf %d pts %zu drift %.3f mm %.3f deg /10mm max %.3f mm %.3f deg scale err %.2f%% marker views %d\n", dir,
+                  slam.map.keyframe_count(), slam.map.valid_point_count(), e->drift_mm_per_10mm, e->drift_deg_per_10mm,
+                  e->max_translation_mm, e->max_rotation_deg, 100.0 * std::abs(1.0 / a->scale - 1.0),
+                  slam.marker ? slam.marker->views : 0);
+    }
+    return 0;
+  }
+  bench::BenchReport report(
+      "skin_slam",
+      "Skin SLAM on simulated sessions: ultrasound image poses relative to the first image against ground truth "
+      "(thesis 6.3.2), drift per 10 mm as the slope of error over travel, scale error of the marker-scaled result, "
+      "tracked frames, wall time on 2 threads. Baseline: the same run without loop closure and final bundle "
+      "adjustment (the thesis' incremental scheme).");
+  report.set_parameter("length_mm", length_mm);
+  report.set_parameter("seed", seed);
+  nlohmann::json curves = nlohmann::json::object();
+  for (const Case& c : cases(length_mm, seed, quick)) {
+    if (!only.empty() && c.name.find(only) == std::string::npos) continue;
+    const SimulatedScene scene(c.simulation);
+    for (const bool full : {false, true}) {
+      if (!full && std::getenv("SKINMAP_BENCH_NO_BASELINE") != nullptr) continue;
+      SlamOptions options;
+      options.marker_size_mm = c.simulation.marker ? c.simulation.marker_size_mm : 0.0;
+      options.loop_closure.enabled = full;
+      options.final_bundle_adjustment = full;
+      const Outcome out = run_case(scene, options);
+      const std::string label = c.name + (full ? "" : " (incremental baseline)");
+      int tracked = 0;
+      for (const SlamFrame& f : out.slam.frames) tracked += f.tracked ? 1 : 0;
+      const double n = static_cast<double>(out.slam.frames.size());
+      const double scale_error = out.aligned ? 100.0 * std::abs(1.0 / out.aligned->scale - 1.0) : -1.0;
+      std::printf("%-48s tracked %3d/%3.0f kf %2d pts %5zu loops %zu | drift %.3f mm %.3f deg /10mm | max %.3f mm %.3f deg | "
+                  "mean %.3f mm | scale err %.2f%% | %.1f s\n",
+                  label.c_str(), tracked, n, out.slam.map.keyframe_count(), out.slam.map.valid_point_count(),
+                  out.slam.loops.size(), out.error ? out.error->drift_mm_per_10mm : -1.0,
+                  out.error ? out.error->drift_deg_per_10mm : -1.0, out.error ? out.error->max_translation_mm : -1.0,
+                  out.error ? out.error->max_rotation_deg : -1.0, out.error ? out.error->mean_translation_mm : -1.0,
+                  scale_error, out.seconds);
+      const SlamStageTimes& t = out.slam.times;
+      std::printf("    stages: decode %.1f features %.1f init %.1f tracking %.1f mapping %.1f loops %.1f global BA %.1f refine %.1f scale %.2f s; marker views %d\n",
+                  t.decode, t.features, t.initialization, t.tracking, t.mapping, t.loop_closure, t.global_adjustment,
+                  t.final_refinement, t.scale, out.slam.marker ? out.slam.marker->views : 0);
+      if (std::getenv("SKINMAP_BENCH_DEBUG") != nullptr && out.aligned) {
+        // Scale of the estimate against truth over successive windows of frames: a drifting
+        // scale shows as a trend, a wrong marker scale as a constant offset.
+        for (std::size_t w = 0; w + 10 <= out.slam.frames.size(); w += 10) {
+          std::vector<std::optional<Rigid3>> est;
+          std::vector<Rigid3> tru;
+          for (std::size_t i = w; i < w + 10; ++i) {
+            const SlamFrame& f = out.slam.frames[i];
+            est.push_back(f.tracked ? std::optional<Rigid3>(f.camera_from_world.inverse()) : std::nullopt);
+            tru.push_back(scene.world_from_camera(i));
+          }
+          const auto e = trajectory_error(est, tru, true);
+          if (e) std::printf("    frames %zu-%zu: scale %.4f\n", w, w + 9, e->scale);
+        }
+        for (std::size_t j = 0; j < out.error->frames.size(); j += 5) {
+          const PoseError& e = out.error->frames[j];
+          std::printf("    frame %zu travel %.1f: %.3f mm (%.3f %.3f %.3f) %.3f deg%s\n", e.index, e.travel_mm, e.translation_mm,
+                      e.translation_xyz_mm.x(), e.translation_xyz_mm.y(), e.translation_xyz_mm.z(), e.rotation_deg,
+                      out.slam.frames[e.index].keyframe ? " kf" : "");
+        }
+        if (out.slam.marker) {
+          std::printf("    marker: views %d side %.4f mm residual %.5f mm reproj %.3f px parallax %.2f deg scale %.4f\n",
+                      out.slam.marker->views, out.slam.marker->side, out.slam.marker->triangulation_residual,
+                      out.slam.marker->reprojection_rms_px, out.slam.marker->max_parallax_deg, out.slam.scale_applied);
+        }
+      }
+      std::fflush(stdout);
+      report.add({label + ": tracked frames", 100.0 * tracked / n, "%", "", "of " + std::to_string(static_cast<int>(n))});
+      if (!out.error) continue;
+      const std::string base = full ? c.name + " (incremental baseline): drift per 10 mm" : "";
+      report.add({label + ": drift per 10 mm", out.error->drift_mm_per_10mm, "mm", base, "target <= 0.3"});
+      report.add({label + ": rotation drift per 10 mm", out.error->drift_deg_per_10mm, "deg", "", "target <= 0.2"});
+      report.add({label + ": max translation error", out.error->max_translation_mm, "mm", "", ""});
+      report.add({label + ": max rotation error", out.error->max_rotation_deg, "deg", "", ""});
+      if (out.slam.metric) report.add({label + ": scale error", scale_error, "%", "", "target <= 0.5"});
+      report.add({label + ": wall time", out.seconds, "s", "", std::to_string(static_cast<int>(n)) + " frames"});
+      if (full && c.name.find("plane linear natural") != std::string::npos && out.slam.metric) {
+        // Relocalization, thesis protocol: the session's own non-keyframes against its map,
+        // compared with their SLAM poses.
+        std::vector<std::optional<Rigid3>> own;
+        for (const SlamFrame& f : out.slam.frames) own.push_back(f.tracked ? std::optional<Rigid3>(f.camera_from_world) : std::nullopt);
+        add_relocalization(report, c.name + ", relocalized in its own map", relocalize_all(out.slam, scene, own, true));
+        // A second visit under other lighting and exposure, against ground truth brought into
+        // the map's frame through the map's first keyframe.
+        SimulationOptions second = c.simulation;
+        second.visit = 2;
+        const SimulatedScene revisit(second);
+        const Keyframe& first = out.slam.map.keyframe(0);
+        const Rigid3 truth_from_map = scene.world_from_camera(first.frame_index) * first.camera_from_world;
+        std::vector<std::optional<Rigid3>> truth_in_map;
+        for (std::size_t i = 0; i < revisit.frame_count(); ++i) {
+          truth_in_map.emplace_back((truth_from_map.inverse() * revisit.world_from_camera(i)).inverse());
+        }
+        add_relocalization(report, c.name + ", second visit relocalized", relocalize_all(out.slam, revisit, truth_in_map, false));
+      }
+      if (full) {
+        nlohmann::json curve = nlohmann::json::array();
+        for (const PoseError& e : out.error->frames) {
+          curve.push_back({e.travel_mm, e.translation_mm, e.rotation_deg});
+        }
+        curves[c.name] = curve;
+      }
+    }
+  }
+  if (!quick && (only.empty() || only == "there and back")) there_and_back_case(report, seed, length_mm / 2);
+  if (!quick && only.empty()) speed_case(report, seed);
+  report.set_parameter("error_against_travel (travel_mm, translation_mm, rotation_deg)", curves);
+  report.write(results);
+  return 0;
+}

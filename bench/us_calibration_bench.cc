@@ -1,0 +1,202 @@
+// Single-wall ultrasound calibration on simulated recordings (issue 6, thesis 4.2.2):
+// T_camera_image error against the simulator's true transform, over several recordings
+// (seeds), with all 40 views and with random subsets of fewer, at the simulator's
+// default tilt range (30 deg) and at 20 deg. Baseline in the same run: the six-unknown
+// plane fit with the board poses held fixed (the thesis' formulation); ours adds the
+// joint refinement of board poses. Both with the true intrinsics and with those of
+// `calibrate camera` on the recording's own checkerboard views.
+//
+// Usage: bench_us_calibration [--seeds N] [--subsets K] [--floor-sigma-mm S] [--results DIR]
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <map>
+#include <random>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "bench/harness/bench_report.h"
+#include "engine/calibration/single_wall_measurement.h"
+#include "engine/geometry/rotation.h"
+#include "engine/simulation/simulator.h"
+
+namespace {
+
+using namespace skinmap;
+namespace fs = std::filesystem;
+
+double now_s() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
+
+std::string name6(int i) {
+  char name[32];
+  std::snprintf(name, sizeof name, "%06d.png", i);
+  return name;
+}
+
+// Mean absolute row error of the extracted floor points against the true floor.
+double line_error_px(const WallLine& line, const Rigid3& pattern_from_image, double depth, double spacing) {
+  const double cos_beam = std::max(0.3, pattern_from_image.rotation_matrix()(2, 1));
+  double sum = 0.0;
+  for (const Eigen::Vector2d& p : line.points) {
+    const double range = (depth - (pattern_from_image * Eigen::Vector3d(p.x() * spacing, 0, 0)).z()) / cos_beam;
+    sum += std::abs(p.y() - range / spacing);
+  }
+  return line.points.empty() ? 0.0 : sum / static_cast<double>(line.points.size());
+}
+
+struct Samples {
+  std::vector<double> deg, mm, plane_deg, plane_mm, sd_deg, sd_mm, seconds;
+  int warned = 0;
+};
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+double maximum(const std::vector<double>& v) { return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end()); }
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int seeds = 5, subsets = 4;
+  UltrasoundCalibrationOptions calibration_options;
+  fs::path results = bench::default_results_dir();
+  for (int i = 1; i + 1 < argc; i += 2) {
+    if (std::strcmp(argv[i], "--seeds") == 0) seeds = std::atoi(argv[i + 1]);
+    else if (std::strcmp(argv[i], "--subsets") == 0) subsets = std::atoi(argv[i + 1]);
+    else if (std::strcmp(argv[i], "--results") == 0) results = argv[i + 1];
+    else if (std::strcmp(argv[i], "--floor-sigma-mm") == 0) calibration_options.floor_sigma_mm = std::atof(argv[i + 1]);
+  }
+  bench::BenchReport report(
+      "us_calibration",
+      "Single-wall ultrasound calibration (thesis 4.2.2) on simulated recordings (speckle, reverberation, shadowed "
+      "floor segments): T_camera_image rotation/translation error against the true transform, median and max over "
+      "recordings (seeds) and random view subsets. Baseline: the six-unknown plane fit with board poses held fixed "
+      "(thesis formulation), same views; ours: plus the joint refinement of board poses.");
+  report.set_parameter("seeds", seeds);
+  report.set_parameter("subsets_per_seed", subsets);
+  report.set_parameter("floor_sigma_mm", calibration_options.floor_sigma_mm);
+  const CameraModel true_camera = sim::simulated_camera();
+  const Rigid3 true_image = sim::simulated_camera_from_image(sim::UltrasoundLook{});
+  const Eigen::Vector2d spacing(0.1, 0.1);
+  const CheckerboardSpec board;
+  const int views = sim::CalibrationOptions{}.single_wall_views;
+  const std::vector<int> counts = {views, 20, 10, 6};
+
+  for (const double tilt : {30.0, 20.0}) {
+    std::map<std::string, Samples> samples;
+    double line_err = 0.0, board_deg = 0.0, board_mm = 0.0, fx_err = 0.0, measure_s = 0.0;
+    int measured_views = 0, usable_views = 0;
+    for (int seed = 1; seed <= seeds; ++seed) {
+      char pattern[] = "/tmp/skinmap-bench-XXXXXX";
+      const fs::path work = ::mkdtemp(pattern);
+      sim::CalibrationOptions co;
+      co.wall_max_tilt_deg = tilt;
+      const nlohmann::json gt = sim::write_calibration_recordings(work, true_camera, true_image, co, static_cast<unsigned>(seed));
+      const fs::path folder = work / "calibration";
+      std::vector<cv::Mat> boards;
+      std::vector<std::string> names;
+      for (int i = 0; i < co.checkerboard_views; ++i) {
+        boards.push_back(cv::imread((folder / "checkerboard" / name6(i)).string(), cv::IMREAD_GRAYSCALE));
+        names.push_back(name6(i));
+      }
+      const CameraCalibration intrinsics = calibrate_camera(boards, names, board, {}, Progress::none());
+      fx_err += std::abs(intrinsics.K[0] - true_camera.fx()) / seeds;
+      const CameraModel calibrated = CameraModel::from_k(std::vector<double>(intrinsics.K.begin(), intrinsics.K.end()),
+                                                         std::vector<double>(intrinsics.distortion.begin(), intrinsics.distortion.end()),
+                                                         intrinsics.width, intrinsics.height);
+      for (const bool true_intrinsics : {true, false}) {
+        const CameraModel& camera = true_intrinsics ? true_camera : calibrated;
+        std::vector<SingleWallView> measured;
+        for (int i = 0; i < views; ++i) {
+          const double start = now_s();
+          const SingleWallMeasurement m = measure_single_wall_view(
+              name6(i), cv::imread((folder / "single-wall/camera" / name6(i)).string(), cv::IMREAD_GRAYSCALE),
+              cv::imread((folder / "single-wall/ultrasound" / name6(i)).string(), cv::IMREAD_GRAYSCALE), camera, board, {});
+          if (true_intrinsics) {
+            measure_s += now_s() - start;
+            ++measured_views;
+            if (m.usable) {
+              const Rigid3 real = Rigid3::from_row_major16(gt["single_wall_T_pattern_camera"][static_cast<std::size_t>(i)].get<std::vector<double>>());
+              ++usable_views;
+              line_err += line_error_px(m.line, real * true_image, co.wall_depth_mm, 0.1);
+              board_deg += rotation_distance_deg(m.view.pattern_from_camera, real);
+              board_mm += translation_distance(m.view.pattern_from_camera, real);
+            }
+          }
+          if (m.usable) measured.push_back(m.view);
+        }
+        std::mt19937 rng(static_cast<unsigned>(seed));
+        for (const int n : counts) {
+          for (int s = 0; s < (n == views ? 1 : subsets); ++s) {
+            std::vector<SingleWallView> subset = measured;
+            if (n != views) {
+              std::shuffle(subset.begin(), subset.end(), rng);
+              subset.resize(std::min<std::size_t>(subset.size(), static_cast<std::size_t>(n)));
+            }
+            Samples& out = samples[std::string(true_intrinsics ? "true" : "calibrated") + " intrinsics, " +
+                                   std::to_string(n) + " views"];
+            try {
+              const double start = now_s();
+              const UltrasoundCalibration c = calibrate_single_wall(subset, spacing, co.wall_depth_mm, calibration_options, &camera, &board);
+              out.seconds.push_back(now_s() - start);
+              out.deg.push_back(rotation_distance_deg(c.camera_from_image, true_image));
+              out.mm.push_back(translation_distance(c.camera_from_image, true_image));
+              out.plane_deg.push_back(rotation_distance_deg(c.plane_fit_camera_from_image, true_image));
+              out.plane_mm.push_back(translation_distance(c.plane_fit_camera_from_image, true_image));
+              out.sd_deg.push_back(c.covariance.empty() ? 1e3 : maximum({c.rotation_sd_deg.begin(), c.rotation_sd_deg.end()}));
+              out.sd_mm.push_back(c.covariance.empty() ? 1e3 : maximum({c.translation_sd_mm.begin(), c.translation_sd_mm.end()}));
+              out.warned += c.warnings.empty() ? 0 : 1;
+            } catch (const std::exception& e) {
+              std::printf("  tilt %.0f seed %d, %d views: %s\n", tilt, seed, n, e.what());
+            }
+          }
+        }
+      }
+      fs::remove_all(work);
+    }
+    const std::string prefix = "tilt " + std::to_string(static_cast<int>(tilt)) + " deg";
+    std::printf("%s: %d of %d views usable; floor line error %.3f px; board pose error %.3f deg %.3f mm; |fx error| %.2f px; "
+                "%.1f ms per view measured\n",
+                prefix.c_str(), usable_views, measured_views, line_err / usable_views, board_deg / usable_views,
+                board_mm / usable_views, fx_err, 1e3 * measure_s / measured_views);
+    report.add({prefix + ": usable views", static_cast<double>(usable_views), "views", "", "of " + std::to_string(measured_views)});
+    report.add({prefix + ": floor line error", line_err / usable_views, "px", "", "mean absolute row error, 0.1 mm pixels"});
+    report.add({prefix + ": board pose rotation error", board_deg / usable_views, "deg", "", "mean over views, true intrinsics"});
+    report.add({prefix + ": board pose translation error", board_mm / usable_views, "mm", "", ""});
+    report.add({prefix + ": calibrate camera |fx error|", fx_err, "px", "", "mean over recordings, true fx 617"});
+    report.add({prefix + ": measuring a view", measure_s / measured_views, "s", "", "board pose and floor line"});
+    for (const bool true_intrinsics : {true, false}) {
+      for (const int n : counts) {
+        const std::string key = std::string(true_intrinsics ? "true" : "calibrated") + " intrinsics, " + std::to_string(n) + " views";
+        const Samples& s = samples[key];
+        if (s.deg.empty()) continue;
+        const std::string label = prefix + ", " + key;
+        std::printf("%-48s rotation median %.3f max %.3f deg, translation median %.3f max %.3f mm | plane fit %.3f/%.3f deg "
+                    "%.3f/%.3f mm | sd %.3f deg %.3f mm | %d of %zu warned | %.1f ms\n",
+                    label.c_str(), median(s.deg), maximum(s.deg), median(s.mm), maximum(s.mm), median(s.plane_deg),
+                    maximum(s.plane_deg), median(s.plane_mm), maximum(s.plane_mm), median(s.sd_deg), median(s.sd_mm), s.warned,
+                    s.deg.size(), 1e3 * median(s.seconds));
+        const std::string runs = std::to_string(s.deg.size()) + " runs";
+        report.add({label + ": plane fit (baseline) rotation error, median", median(s.plane_deg), "deg", "", runs});
+        report.add_with_ratio({label + ": rotation error, median", median(s.deg), "deg",
+                               label + ": plane fit (baseline) rotation error, median", ""});
+        report.add({label + ": rotation error, max", maximum(s.deg), "deg", "", ""});
+        report.add({label + ": plane fit (baseline) translation error, median", median(s.plane_mm), "mm", "", ""});
+        report.add_with_ratio({label + ": translation error, median", median(s.mm), "mm",
+                               label + ": plane fit (baseline) translation error, median", ""});
+        report.add({label + ": translation error, max", maximum(s.mm), "mm", "", ""});
+        report.add({label + ": predicted largest sd, median", median(s.sd_deg), "deg", "", "from the covariance"});
+        report.add({label + ": predicted largest translation sd, median", median(s.sd_mm), "mm", "", ""});
+        report.add({label + ": runs with a warning", static_cast<double>(s.warned), "runs", "", "of " + runs});
+        report.add({label + ": solve time, median", median(s.seconds), "s", "", "plane fit, covariance and joint refinement"});
+      }
+    }
+  }
+  report.write(results);
+  return 0;
+}

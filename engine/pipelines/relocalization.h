@@ -1,0 +1,46 @@
+// `skinmap relocalize`: every frame of a later session localised in an earlier skin map
+// (thesis 2.4, 6.3.3). Each frame is first matched by descriptor retrieval against the
+// whole map; frames the retrieval cannot place are tracked from the previous frame's
+// pose by guided search. Per frame the thesis' precision and recall of the retrieved
+// correspondences are reported (table 6.2).
+#pragma once
+
+#include <filesystem>
+
+#include "engine/core/progress.h"
+#include "engine/io/poses_file.h"
+#include "engine/io/report_file.h"
+#include "engine/io/session_bundle.h"
+#include "engine/slam/slam_options.h"
+
+namespace skinmap {
+
+struct RelocalizationOptions {
+  FeatureOptions features = slam_feature_defaults();
+  RetrievalOptions retrieval;
+  TrackingOptions tracking;
+  // Track from the previous frame when retrieval fails (else such frames stay untracked).
+  bool track_between_frames = true;
+  int threads = 2;
+
+  std::string check() const;
+};
+
+struct RelocalizationSummary {
+  std::size_t frames = 0;
+  std::size_t tracked = 0;
+  std::size_t retrieved = 0;  // placed by retrieval alone
+  bool metric = false;
+  double mean_precision = 0.0;
+  double mean_recall = 0.0;
+  PosesFile poses;
+  Report report;
+};
+
+// Reads MAP_DIR/skin_map.bin, writes OUT_DIR/poses.json (in the map's world frame) and
+// OUT_DIR/report.json.
+RelocalizationSummary relocalize_session(SessionBundle& bundle, const std::filesystem::path& map_dir,
+                                         const RelocalizationOptions& options, const std::filesystem::path& out_dir,
+                                         Progress& progress);
+
+}  // namespace skinmap

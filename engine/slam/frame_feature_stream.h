@@ -1,0 +1,51 @@
+// Camera frames turned into SIFT features (and scale-marker sightings) in parallel
+// batches ahead of the tracker, keeping only a window of recent frames in memory: a
+// 430-frame session never holds more than `window` frames' features.
+#pragma once
+
+#include <cstddef>
+#include <map>
+#include <optional>
+
+#include "engine/features/feature_extractor.h"
+#include "engine/features/scale_marker_detector.h"
+#include "engine/io/camera_frame_source.h"
+
+namespace skinmap {
+
+struct StreamedFrame {
+  FrameFeatures features;
+  std::optional<ScaleMarkerDetection> marker;  // distorted pixels, when looked for and found
+};
+
+class FrameFeatureStream {
+ public:
+  // `marker` null: no marker search. Frames are decoded on the calling thread (the source
+  // need not be thread-safe); extraction runs on `threads` threads.
+  FrameFeatureStream(CameraFrameSource& frames, const FeatureExtractor& extractor, const ScaleMarkerOptions* marker,
+                     int threads, std::size_t window = 64);
+
+  std::size_t size() const { return frames_.size(); }
+  // Frame i, computed (with the batch after it) if not held. The reference stays valid
+  // until a call for a frame more than `window` away evicts it.
+  const StreamedFrame& at(std::size_t i);
+  // Frees frames with index < i (the tracker is done with them).
+  void release_before(std::size_t i);
+
+  double feature_seconds() const { return feature_seconds_; }  // wall time extracting
+  double decode_seconds() const { return decode_seconds_; }
+
+ private:
+  void compute_batch(std::size_t first);
+
+  CameraFrameSource& frames_;
+  const FeatureExtractor& extractor_;
+  const ScaleMarkerOptions* marker_;
+  int threads_;
+  std::size_t window_;
+  std::map<std::size_t, StreamedFrame> held_;
+  double feature_seconds_ = 0.0;
+  double decode_seconds_ = 0.0;
+};
+
+}  // namespace skinmap

@@ -1,0 +1,119 @@
+#include "engine/slam/loop_closure.h"
+
+#include <algorithm>
+#include <map>
+#include <set>
+
+#include "engine/estimators/triangulation.h"
+#include "engine/slam/map_descriptor_index.h"
+
+namespace skinmap {
+
+namespace {
+
+// Links keypoints of keyframe `k` to the `old` points they show (narrow guided search at
+// the keyframe's corrected pose), merging any younger duplicate point. Returns
+// {links, merges}.
+std::pair<int, int> associate_old_points(SkinMap& map, int k, const std::set<int>& old, const ViewGeometry& view,
+                                         const TrackingOptions& tracking) {
+  const Keyframe& frame = map.keyframe(k);
+  std::vector<int> candidates;
+  for (int p : points_in_view(map, frame.camera_from_world, view.K, view.width, view.height, 0.0)) {
+    if (old.count(p) != 0) candidates.push_back(p);
+  }
+  GuidedMatchOptions narrow = tracking.search;
+  narrow.window_px = tracking.refine_window_px;
+  const std::vector<PointMatch> matches =
+      match_by_projection(map, candidates, frame.features, frame.camera_from_world, view.K, narrow);
+  int links = 0, merges = 0;
+  for (const PointMatch& m : matches) {
+    const int current = map.keyframe(k).point_of_keypoint[static_cast<std::size_t>(m.keypoint)];
+    if (current == m.point) continue;
+    if (current >= 0) {
+      map.merge_points(m.point, current);
+      ++merges;
+    } else {
+      map.add_observation(m.point, k, m.keypoint);
+      ++links;
+    }
+  }
+  return {links, merges};
+}
+
+}  // namespace
+
+std::optional<LoopClosureEvent> close_loop(SkinMap& map, int keyframe, const ViewGeometry& view,
+                                           const SlamOptions& options) {
+  const LoopClosureOptions& loop = options.loop_closure;
+  const int recent_from = keyframe - loop.min_keyframe_gap + 1;
+  if (recent_from <= 0) return std::nullopt;
+  std::set<int> old;
+  for (int p = 0; p < map.point_count(); ++p) {
+    const MapPoint& point = map.point(p);
+    if (!point.valid) continue;
+    const bool seen_recently = std::any_of(point.observations.begin(), point.observations.end(),
+                                           [&](const MapObservation& o) { return o.keyframe >= recent_from; });
+    if (!seen_recently) old.insert(p);
+  }
+  if (static_cast<int>(old.size()) < loop.min_inliers) return std::nullopt;
+  const MapDescriptorIndex index(map, options.retrieval, [&](int p) { return old.count(p) != 0; });
+  const Keyframe& current = map.keyframe(keyframe);
+  const FrameLocalization found = relocalize_frame(map, index, current.features, view, options.tracking, false);
+  if (!found.tracked || found.retrieved_inliers < loop.min_inliers ||
+      found.retrieved_inliers < loop.min_inlier_ratio * found.retrieved) {
+    return std::nullopt;
+  }
+  // The earlier keyframe the re-found old points belong to.
+  std::map<int, int> votes;
+  for (const PointMatch& m : found.inlier_matches) {
+    if (old.count(m.point) == 0) continue;
+    for (const MapObservation& o : map.point(m.point).observations) ++votes[o.keyframe];
+  }
+  if (votes.empty()) return std::nullopt;
+  LoopClosureEvent event;
+  event.keyframe = keyframe;
+  event.retrieved = found.retrieved;
+  event.inliers = found.retrieved_inliers;
+  event.old_keyframe =
+      std::max_element(votes.begin(), votes.end(), [](const auto& a, const auto& b) { return a.second < b.second; })->first;
+
+  const Rigid3 before = current.camera_from_world;
+  event.correction_mm = (camera_centre(found.camera_from_world) - camera_centre(before)).norm();
+  event.correction_deg = rotation_distance_deg(found.camera_from_world, before);
+  if (event.correction_mm >= loop.min_correction_mm || event.correction_deg >= 0.1) {
+    // World-frame correction of the current keyframe, spread linearly back to the old one.
+    const Rigid3 correction = found.camera_from_world.inverse() * before;
+    const int span = std::max(1, keyframe - event.old_keyframe);
+    auto share = [&](int k) {
+      return std::clamp(static_cast<double>(k - event.old_keyframe) / span, 0.0, 1.0);
+    };
+    std::vector<int> creator(static_cast<std::size_t>(map.point_count()), -1);
+    for (int p = 0; p < map.point_count(); ++p) {
+      const MapPoint& point = map.point(p);
+      if (!point.valid || point.observations.empty()) continue;
+      int first = point.observations.front().keyframe;
+      for (const MapObservation& o : point.observations) first = std::min(first, o.keyframe);
+      creator[static_cast<std::size_t>(p)] = first;
+    }
+    for (int p = 0; p < map.point_count(); ++p) {
+      const int k = creator[static_cast<std::size_t>(p)];
+      if (k <= event.old_keyframe || old.count(p) != 0) continue;
+      map.point(p).position = interpolate(Rigid3::identity(), correction, share(k)) * map.point(p).position;
+    }
+    for (int k = event.old_keyframe + 1; k <= keyframe; ++k) {
+      Keyframe& frame = map.keyframe(k);
+      frame.camera_from_world = frame.camera_from_world * interpolate(Rigid3::identity(), correction, share(k)).inverse();
+    }
+  }
+  for (int k = std::max(event.old_keyframe + 1, keyframe - 3); k <= keyframe; ++k) {
+    const auto [links, merges] = associate_old_points(map, k, old, view, options.tracking);
+    event.linked_observations += links;
+    event.merged_points += merges;
+  }
+  BundleAdjustmentOptions global = options.bundle;
+  global.threads = options.threads;
+  event.bundle = adjust_whole_map(map, view.K, global);
+  return event;
+}
+
+}  // namespace skinmap

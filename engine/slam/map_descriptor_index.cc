@@ -1,0 +1,109 @@
+#include "engine/slam/map_descriptor_index.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+
+#include <flann/flann.hpp>
+
+#include "engine/core/error.h"
+
+namespace skinmap {
+
+std::string RetrievalOptions::check() const {
+  if (neighbours < 3) return "neighbours must be at least 3";
+  if (!(ratio > 0.0 && ratio <= 1.0)) return "ratio must be in (0, 1]";
+  if (!(c1 > 0.0 && c1 <= 1.0)) return "c1 must be in (0, 1]";
+  if (!(c2 > 0.0 && c2 <= 1.0)) return "c2 must be in (0, 1]";
+  if (!(max_distance > 0.0f)) return "max_distance must be positive";
+  if (trees < 1) return "trees must be at least 1";
+  if (checks < 1) return "checks must be at least 1";
+  return {};
+}
+
+struct MapDescriptorIndex::Impl {
+  RetrievalOptions options;
+  std::vector<float> data;
+  std::vector<int> point_of_row;
+  std::unique_ptr<flann::Index<flann::L2<float>>> index;
+};
+
+MapDescriptorIndex::MapDescriptorIndex(const SkinMap& map, const RetrievalOptions& options,
+                                       const std::function<bool(int point)>& include)
+    : impl_(std::make_unique<Impl>()) {
+  if (const std::string bad = options.check(); !bad.empty()) {
+    throw Error(ErrorKind::kInvalidArgument, "map descriptor index", "RetrievalOptions", bad);
+  }
+  impl_->options = options;
+  for (int p = 0; p < map.point_count(); ++p) {
+    const MapPoint& point = map.point(p);
+    if (!point.valid || (include && !include(p))) continue;
+    for (int r = 0; r < point.descriptors.rows; ++r) {
+      const float* row = point.descriptors.ptr<float>(r);
+      impl_->data.insert(impl_->data.end(), row, row + 128);
+      impl_->point_of_row.push_back(p);
+    }
+  }
+  if (impl_->point_of_row.empty()) return;
+  flann::Matrix<float> matrix(impl_->data.data(), impl_->point_of_row.size(), 128);
+  flann::seed_random(1);  // FLANN's trees are randomised: fix them so results repeat
+  impl_->index = std::make_unique<flann::Index<flann::L2<float>>>(matrix, flann::KDTreeIndexParams(options.trees));
+  impl_->index->buildIndex();
+}
+
+MapDescriptorIndex::~MapDescriptorIndex() = default;
+
+std::size_t MapDescriptorIndex::descriptor_count() const { return impl_->point_of_row.size(); }
+
+std::vector<PointMatch> MapDescriptorIndex::retrieve(const FrameFeatures& features) const {
+  std::vector<PointMatch> accepted;
+  if (!impl_->index || features.size() == 0) return accepted;
+  const RetrievalOptions& o = impl_->options;
+  const int rows = static_cast<int>(features.size());
+  const int k = std::min<int>(o.neighbours, static_cast<int>(impl_->point_of_row.size()));
+  cv::Mat queries = features.descriptors.isContinuous() ? features.descriptors : features.descriptors.clone();
+  flann::Matrix<float> query(queries.ptr<float>(), static_cast<std::size_t>(rows), 128);
+  std::vector<int> indices(static_cast<std::size_t>(rows * k));
+  std::vector<float> squared(static_cast<std::size_t>(rows * k));
+  flann::Matrix<int> index_matrix(indices.data(), static_cast<std::size_t>(rows), static_cast<std::size_t>(k));
+  flann::Matrix<float> distance_matrix(squared.data(), static_cast<std::size_t>(rows), static_cast<std::size_t>(k));
+  flann::SearchParams params(o.checks);
+  params.cores = 1;  // deterministic order; callers parallelise over frames
+  impl_->index->knnSearch(query, index_matrix, distance_matrix, static_cast<std::size_t>(k), params);
+
+  std::map<int, PointMatch> best_of_point;
+  for (int q = 0; q < rows; ++q) {
+    const int* idx = &indices[static_cast<std::size_t>(q * k)];
+    const float* d2 = &squared[static_cast<std::size_t>(q * k)];
+    if (idx[0] < 0) continue;
+    const int best_point = impl_->point_of_row[static_cast<std::size_t>(idx[0])];
+    const float d1 = std::sqrt(d2[0]);
+    if (d1 > o.max_distance) continue;
+    bool accept = false;
+    if (o.criterion == RetrievalCriterion::kThesis) {
+      if (k < 3 || idx[2] < 0) continue;
+      const float dd2 = std::sqrt(d2[1]), dd3 = std::sqrt(d2[2]);
+      accept = d1 > o.c1 * dd2 && dd2 < o.c2 * dd3;
+    } else {
+      float other = std::numeric_limits<float>::infinity();
+      for (int j = 1; j < k; ++j) {
+        if (idx[j] < 0) break;
+        if (impl_->point_of_row[static_cast<std::size_t>(idx[j])] != best_point) {
+          other = std::sqrt(d2[j]);
+          break;
+        }
+      }
+      accept = !std::isfinite(other) || d1 < o.ratio * other;
+    }
+    if (!accept) continue;
+    auto [it, inserted] = best_of_point.try_emplace(best_point, PointMatch{best_point, q, d1});
+    if (!inserted && d1 < it->second.distance) it->second = PointMatch{best_point, q, d1};
+  }
+  accepted.reserve(best_of_point.size());
+  for (const auto& [p, m] : best_of_point) accepted.push_back(m);
+  std::sort(accepted.begin(), accepted.end(), [](const PointMatch& a, const PointMatch& b) { return a.keypoint < b.keypoint; });
+  return accepted;
+}
+
+}  // namespace skinmap

@@ -1,0 +1,59 @@
+// Approximate nearest-neighbour search over every descriptor of the skin map (FLANN
+// randomised k-d trees), for matching a frame with no pose prior: relocalization after
+// tracking loss, loop closure, and a later visit (thesis 2.4).
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "engine/features/frame_features.h"
+#include "engine/slam/guided_matching.h"
+#include "engine/slam/skin_map.h"
+
+namespace skinmap {
+
+enum class RetrievalCriterion {
+  // Thesis (2.18-2.19) on the three nearest descriptors d1 <= d2 <= d3:
+  // accept when d1 > c1 d2 (the two nearest agree, as a point's own two descriptors
+  // should) and d2 < c2 d3 (they stand out from the rest).
+  kThesis,
+  // Lowe's ratio between the nearest point and the nearest *other* point, over all
+  // of each point's descriptors: the thesis' idea generalised to any number of
+  // descriptors per point, and not fooled when both nearest rows are the same point.
+  kDistinctPointRatio,
+};
+
+struct RetrievalOptions {
+  RetrievalCriterion criterion = RetrievalCriterion::kDistinctPointRatio;
+  int neighbours = 8;       // rows fetched per query (>= 3)
+  double ratio = 0.8;       // kDistinctPointRatio
+  double c1 = 0.7, c2 = 0.7;  // kThesis, as in the thesis
+  float max_distance = 300.0f;
+  int trees = 4;
+  int checks = 128;         // leaves visited per query: speed against recall
+
+  std::string check() const;
+};
+
+class MapDescriptorIndex {
+ public:
+  // Indexes the descriptors of the valid points for which `include` is true (all when
+  // empty). Deterministic for the same map.
+  MapDescriptorIndex(const SkinMap& map, const RetrievalOptions& options,
+                     const std::function<bool(int point)>& include = {});
+  ~MapDescriptorIndex();
+  MapDescriptorIndex(const MapDescriptorIndex&) = delete;
+  MapDescriptorIndex& operator=(const MapDescriptorIndex&) = delete;
+
+  std::size_t descriptor_count() const;
+  // Correspondences accepted by the criterion, one per keypoint at most and one per point.
+  std::vector<PointMatch> retrieve(const FrameFeatures& features) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace skinmap

@@ -1,0 +1,71 @@
+// Skin SLAM over a whole session (thesis 2.2, with relocalization after loss, loop
+// closure and a final global bundle adjustment): camera frames in, one pose per frame
+// (or none), the skin map, per-frame quality and stage times out.
+//
+// Order of work: two-frame initialization at the first frames with enough parallax;
+// tracking forwards with a constant-velocity prediction, extending the map with
+// keyframes as needed and checking each new keyframe for a loop; frames before the
+// initial pair are tracked backwards; a global bundle adjustment; every frame's pose
+// re-refined against the final map; metric scale from the scale marker.
+// A frame that cannot be localised is left untracked, never given a guessed pose.
+#pragma once
+
+#include <optional>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "engine/camera/camera_model.h"
+#include "engine/core/progress.h"
+#include "engine/io/camera_frame_source.h"
+#include "engine/slam/loop_closure.h"
+#include "engine/slam/map_initializer.h"
+#include "engine/slam/marker_scale.h"
+#include "engine/slam/skin_map.h"
+#include "engine/slam/slam_options.h"
+
+namespace skinmap {
+
+struct SlamFrame {
+  bool tracked = false;
+  Rigid3 camera_from_world;
+  bool keyframe = false;
+  bool relocalized = false;   // found again by retrieval after tracking was lost
+  int matches = 0;
+  int inliers = 0;
+  double rms_px = 0.0;
+  // Pose covariance from the final refinement (rotation in rad, translation in map
+  // units; scaled by the measured reprojection variance).
+  std::optional<Eigen::Matrix<double, 6, 6>> covariance;
+};
+
+struct SlamStageTimes {
+  double decode = 0.0;
+  double features = 0.0;      // feature extraction and marker detection (wall time)
+  double initialization = 0.0;
+  double tracking = 0.0;
+  double mapping = 0.0;       // keyframes, triangulation, local bundle adjustment
+  double loop_closure = 0.0;
+  double global_adjustment = 0.0;
+  double final_refinement = 0.0;
+  double scale = 0.0;
+};
+
+struct SlamResult {
+  std::vector<SlamFrame> frames;
+  SkinMap map;
+  bool metric = false;
+  double scale_applied = 1.0;             // map units -> mm (1 without a marker)
+  std::optional<MarkerSquareFit> marker;  // in mm after scaling
+  int marker_sightings = 0;
+  std::optional<MapInitialization> initialization;
+  std::vector<LoopClosureEvent> loops;
+  BundleAdjustmentSummary final_bundle;
+  SlamStageTimes times;
+  std::size_t map_bytes = 0;
+};
+
+SlamResult run_skin_slam(CameraFrameSource& frames, const CameraModel& camera, const SlamOptions& options,
+                         Progress& progress);
+
+}  // namespace skinmap

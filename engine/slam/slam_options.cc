@@ -1,0 +1,72 @@
+#include "engine/slam/slam_options.h"
+
+namespace skinmap {
+
+namespace {
+std::string prefixed(const std::string& prefix, const std::string& bad) {
+  return bad.empty() ? std::string() : prefix + "." + bad;
+}
+}  // namespace
+
+std::string InitializationOptions::check() const {
+  if (auto bad = prefixed("matching", matching.check()); !bad.empty()) return bad;
+  if (auto bad = prefixed("relative_pose", relative_pose.check()); !bad.empty()) return bad;
+  if (!(min_median_parallax_deg > 0.0 && min_median_parallax_deg < 60.0)) {
+    return "min_median_parallax_deg must be in (0, 60)";
+  }
+  if (!(min_point_parallax_deg >= 0.0)) return "min_point_parallax_deg must not be negative";
+  if (min_inliers < 8) return "min_inliers must be at least 8";
+  if (max_frame_span < 1) return "max_frame_span must be at least 1";
+  return {};
+}
+
+std::string TrackingOptions::check() const {
+  if (auto bad = prefixed("search", search.check()); !bad.empty()) return bad;
+  if (auto bad = prefixed("absolute_pose", absolute_pose.check()); !bad.empty()) return bad;
+  if (!(wide_window_px >= search.window_px)) return "wide_window_px must be at least search.window_px";
+  if (!(refine_window_px > 0.0)) return "refine_window_px must be positive";
+  if (!(inlier_px > 0.0)) return "inlier_px must be positive";
+  if (min_inliers < 6) return "min_inliers must be at least 6";
+  if (!(min_inlier_ratio >= 0.0 && min_inlier_ratio <= 1.0)) return "min_inlier_ratio must be in [0, 1]";
+  if (!(max_prediction_error_mm > 0.0)) return "max_prediction_error_mm must be positive";
+  return {};
+}
+
+std::string MappingOptions::check() const {
+  if (!(min_coverage > 0.0 && min_coverage <= 1.0)) return "min_coverage must be in (0, 1]";
+  if (min_tracked < 0) return "min_tracked must not be negative";
+  if (auto bad = prefixed("matching", matching.check()); !bad.empty()) return bad;
+  if (!(epipolar_px > 0.0)) return "epipolar_px must be positive";
+  if (!(triangulation_px > 0.0)) return "triangulation_px must be positive";
+  if (!(min_parallax_deg > 0.0)) return "min_parallax_deg must be positive";
+  if (!(min_partner_parallax_deg > 0.0)) return "min_partner_parallax_deg must be positive";
+  if (partner_candidates < 1) return "partner_candidates must be at least 1";
+  if (local_neighbours < 0) return "local_neighbours must not be negative";
+  if (local_iterations < 1) return "local_iterations must be at least 1";
+  return {};
+}
+
+std::string LoopClosureOptions::check() const {
+  if (min_keyframe_gap < 2) return "min_keyframe_gap must be at least 2";
+  if (check_every < 1) return "check_every must be at least 1";
+  if (min_inliers < 6) return "min_inliers must be at least 6";
+  if (!(min_inlier_ratio >= 0.0 && min_inlier_ratio <= 1.0)) return "min_inlier_ratio must be in [0, 1]";
+  if (!(min_correction_mm >= 0.0)) return "min_correction_mm must not be negative";
+  return {};
+}
+
+std::string SlamOptions::check() const {
+  if (auto bad = prefixed("features", features.check()); !bad.empty()) return bad;
+  if (auto bad = prefixed("initialization", initialization.check()); !bad.empty()) return bad;
+  if (auto bad = prefixed("tracking", tracking.check()); !bad.empty()) return bad;
+  if (auto bad = prefixed("mapping", mapping.check()); !bad.empty()) return bad;
+  if (auto bad = prefixed("retrieval", retrieval.check()); !bad.empty()) return bad;
+  if (auto bad = prefixed("loop_closure", loop_closure.check()); !bad.empty()) return bad;
+  if (auto bad = prefixed("bundle", bundle.check()); !bad.empty()) return bad;
+  if (auto bad = prefixed("marker", marker.check()); !bad.empty()) return bad;
+  if (!(marker_size_mm >= 0.0)) return "marker_size_mm must not be negative";
+  if (threads < 1) return "threads must be at least 1";
+  return {};
+}
+
+}  // namespace skinmap

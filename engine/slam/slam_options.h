@@ -1,0 +1,105 @@
+// Every setting of skin SLAM in one place, grouped by stage; check() names the first
+// bad field ("tracking.window_px: must be positive").
+#pragma once
+
+#include <string>
+
+#include "engine/estimators/ransac_options.h"
+#include "engine/features/descriptor_matching.h"
+#include "engine/features/feature_extractor.h"
+#include "engine/features/scale_marker_detector.h"
+#include "engine/slam/bundle_adjustment.h"
+#include "engine/slam/guided_matching.h"
+#include "engine/slam/map_descriptor_index.h"
+#include "engine/slam/marker_scale.h"
+
+namespace skinmap {
+
+struct InitializationOptions {
+  MatchOptions matching;
+  RansacOptions relative_pose;  // five-point RANSAC, 2 px as in the thesis
+  // The second frame is the first one after the first whose triangulated inliers reach
+  // this median parallax (a baseline of ~2 mm at the rig's 27.5 mm working distance).
+  double min_median_parallax_deg = 4.0;
+  double min_point_parallax_deg = 1.0;  // per initial point
+  // Pairs with fewer five-point inliers are not used (the thesis: "tens of inliers").
+  int min_inliers = 30;
+  int max_frame_span = 40;  // frames searched for the partner before moving the first frame on
+
+  std::string check() const;
+};
+
+struct TrackingOptions {
+  GuidedMatchOptions search;          // first search around the constant-velocity prediction
+  double wide_window_px = 60.0;       // second try when the prediction was off
+  double refine_window_px = 5.0;      // re-search around the refined pose
+  RansacOptions absolute_pose;        // P3P RANSAC
+  double inlier_px = 2.5;             // final inlier threshold after refinement
+  int min_inliers = 30;               // fewer: the frame is not localised
+  double min_inlier_ratio = 0.25;     // of the final correspondences
+  // A pose that jumps further than this from the prediction is not trusted (mm-scale
+  // units of the map; checked only when the previous frame was tracked).
+  double max_prediction_error_mm = 6.0;
+
+  std::string check() const;
+};
+
+struct MappingOptions {
+  // A new keyframe when tracked inliers occupy fewer than this fraction of an 8 x 6
+  // grid over the image (the thesis: a third of the image area), or when fewer than
+  // `min_tracked` inliers remain.
+  double min_coverage = 0.5;
+  int min_tracked = 80;
+  MatchOptions matching;           // new correspondences with the partner keyframe
+  double epipolar_px = 2.0;        // Sampson distance limit for new correspondences
+  double triangulation_px = 2.0;   // reprojection limit in both views
+  double min_parallax_deg = 1.5;   // per new point
+  double min_partner_parallax_deg = 3.0;  // median over shared points, to pick the partner
+  int partner_candidates = 6;      // most recent keyframes considered as partner
+  int local_neighbours = 3;        // keyframes adjusted with the new one (thesis: three)
+  int local_iterations = 10;       // solver iterations of the local adjustment
+
+  std::string check() const;
+};
+
+struct LoopClosureOptions {
+  bool enabled = true;
+  // Keyframes this far back (or further) count as "old" skin for loop detection.
+  int min_keyframe_gap = 6;
+  // Look for a loop at every n-th keyframe: each look builds an index of the old points.
+  int check_every = 2;
+  int min_inliers = 40;
+  double min_inlier_ratio = 0.3;
+  // Corrections smaller than this (mm, rotation-equivalent 0.1 deg) are left to bundle
+  // adjustment without redistributing the poses first.
+  double min_correction_mm = 0.05;
+
+  std::string check() const;
+};
+
+// The strongest 2500 SIFT keypoints: plenty for pose (the thesis tracked ~120 inliers
+// per frame), and matching and bundle adjustment cost grow with the count.
+inline FeatureOptions slam_feature_defaults() {
+  FeatureOptions f;
+  f.sift.max_features = 2500;
+  return f;
+}
+
+struct SlamOptions {
+  FeatureOptions features = slam_feature_defaults();
+  InitializationOptions initialization;
+  TrackingOptions tracking;
+  MappingOptions mapping;
+  RetrievalOptions retrieval;  // relocalization after loss and loop detection
+  LoopClosureOptions loop_closure;
+  BundleAdjustmentOptions bundle;  // the global adjustments (loop closure, final)
+  bool final_bundle_adjustment = true;
+  ScaleMarkerOptions marker;
+  MarkerFitOptions marker_fit;
+  double marker_size_mm = 0.0;  // 0: no marker, arbitrary scale
+  int threads = 2;              // feature extraction and bundle adjustment
+
+  std::string check() const;
+};
+
+}  // namespace skinmap

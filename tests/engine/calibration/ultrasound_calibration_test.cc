@@ -1,0 +1,123 @@
+#include "engine/calibration/ultrasound_calibration.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "engine/calibration/single_wall_measurement.h"
+#include "engine/core/error.h"
+#include "engine/geometry/rotation.h"
+#include "engine/simulation/simulator.h"
+#include "tests/support/temp_dir.h"
+
+namespace skinmap {
+namespace {
+
+namespace fs = std::filesystem;
+const Eigen::Vector2d kSpacing(0.1, 0.1);
+constexpr double kDepth = 15.0;
+
+Rigid3 rig() { return sim::simulated_camera_from_image(sim::UltrasoundLook{}); }
+
+// Views whose floor points lie exactly on the plane: the camera tilted up to
+// `max_tilt_deg` in any direction over the pattern, at 22-29 mm.
+std::vector<SingleWallView> exact_views(int count, double max_tilt_deg, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> uni(0.0, 1.0);
+  std::vector<SingleWallView> views;
+  while (static_cast<int>(views.size()) < count) {
+    const double tilt = deg_to_rad(max_tilt_deg) * uni(rng), dir = 2 * kPi * uni(rng), yaw = deg_to_rad(40) * (2 * uni(rng) - 1);
+    const Eigen::Matrix3d R = (Eigen::AngleAxisd(tilt, Eigen::Vector3d(std::cos(dir), std::sin(dir), 0)) *
+                               Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ())).toRotationMatrix();
+    const Rigid3 camera_from_pattern = Rigid3::from_rotation_matrix(R, Eigen::Vector3d(0, 0, 22 + 7 * uni(rng)));
+    SingleWallView v;
+    v.name = std::to_string(views.size());
+    v.pattern_from_camera = camera_from_pattern.inverse();
+    const Rigid3 pattern_from_image = v.pattern_from_camera * rig();
+    const Eigen::Matrix3d P = pattern_from_image.rotation_matrix();
+    for (int c = 0; c < 300; c += 10) {
+      const double range = (kDepth - (pattern_from_image * Eigen::Vector3d(c * 0.1, 0, 0)).z()) / P(2, 1);
+      v.line_px.emplace_back(c, range / 0.1);
+    }
+    views.push_back(std::move(v));
+  }
+  return views;
+}
+
+TEST(UltrasoundCalibration, ExactFloorPointsGiveTheTransformBack) {
+  UltrasoundCalibrationOptions o;
+  const UltrasoundCalibration c = calibrate_single_wall(exact_views(12, 20.0, 1), kSpacing, kDepth, o);
+  EXPECT_LT(rotation_distance_deg(c.camera_from_image, rig()), 1e-6);
+  EXPECT_LT(translation_distance(c.camera_from_image, rig()), 1e-6);
+  EXPECT_LT(c.rms_mm, 1e-6);
+  EXPECT_EQ(c.views_used, 12);
+  ASSERT_EQ(c.covariance.size(), 36u);
+  EXPECT_GT(c.normal_spread_deg, 6.0);
+}
+
+TEST(UltrasoundCalibration, PosesThatOnlyTurnAboutTheFloorNormalAreReportedAsDegenerate) {
+  const UltrasoundCalibration c = calibrate_single_wall(exact_views(12, 0.0, 2), kSpacing, kDepth, {});
+  ASSERT_FALSE(c.warnings.empty());
+  EXPECT_NE(c.warnings.front().find("too alike"), std::string::npos) << c.warnings.front();
+  EXPECT_LT(c.normal_spread_deg, 1e-6);
+  // The floor still fits: the unconstrained directions slide along it.
+  EXPECT_LT(c.rms_mm, 1e-6);
+}
+
+TEST(UltrasoundCalibration, TooFewViewsWithALineIsAnError) {
+  std::vector<SingleWallView> views = exact_views(8, 20.0, 3);
+  for (std::size_t i = 0; i < 4; ++i) views[i].line_px.clear();
+  try {
+    calibrate_single_wall(views, kSpacing, kDepth, {});
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("4 of 8 views"), std::string::npos) << e.what();
+  }
+}
+
+// The whole chain on a simulated recording of 40 views with varied tilt (up to 30 degrees): board
+// poses from the images, floor lines, plane fit and joint refinement.
+TEST(UltrasoundCalibration, SimulatedRecordingIsCalibratedWithinItsStatedUncertainty) {
+  testing::TempDir dir;
+  sim::CalibrationOptions o;
+  o.checkerboard_views = 3;
+  o.single_wall_views = 40;  // the thesis' count
+  o.wall_max_tilt_deg = 30.0;
+  o.wall_ambiguous_views = 1;
+  const CameraModel camera = sim::simulated_camera();
+  sim::write_calibration_recordings(dir.path(), camera, rig(), o, 11);
+  std::vector<SingleWallView> views;
+  int usable = 0;
+  for (int i = 0; i < o.single_wall_views; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "%06d.png", i);
+    const fs::path base = dir / "calibration/single-wall";
+    const SingleWallMeasurement m = measure_single_wall_view(
+        name, cv::imread((base / "camera" / name).string(), cv::IMREAD_GRAYSCALE),
+        cv::imread((base / "ultrasound" / name).string(), cv::IMREAD_GRAYSCALE), camera, CheckerboardSpec{}, {});
+    usable += m.usable ? 1 : 0;
+    if (!m.usable) std::printf("[ measure ] view %d skipped: %s\n", i, m.reason.c_str());
+    views.push_back(m.view);
+  }
+  EXPECT_EQ(usable, 39) << "all but the ambiguous view";
+  const CheckerboardSpec board;
+  const UltrasoundCalibration c = calibrate_single_wall(views, kSpacing, kDepth, {}, &camera, &board);
+  const double deg = rotation_distance_deg(c.camera_from_image, rig()), mm = translation_distance(c.camera_from_image, rig());
+  const double sd_deg = *std::max_element(c.rotation_sd_deg.begin(), c.rotation_sd_deg.end());
+  const double sd_mm = *std::max_element(c.translation_sd_mm.begin(), c.translation_sd_mm.end());
+  std::printf("[ measure ] error %.3f deg %.3f mm (plane fit %.3f deg %.3f mm); sd %.3f deg %.3f mm; rms %.3f mm\n", deg, mm,
+              rotation_distance_deg(c.plane_fit_camera_from_image, rig()),
+              translation_distance(c.plane_fit_camera_from_image, rig()), sd_deg, sd_mm, c.rms_mm);
+  EXPECT_TRUE(c.joint_refined);
+  EXPECT_LT(deg, 0.3);
+  EXPECT_LT(mm, 0.3);
+  EXPECT_LT(deg, 3.0 * sd_deg);
+  EXPECT_LT(mm, 3.0 * std::sqrt(c.covariance[21] + c.covariance[28] + c.covariance[35]));
+  EXPECT_LT(c.rms_mm, 0.1);
+}
+
+}  // namespace
+}  // namespace skinmap

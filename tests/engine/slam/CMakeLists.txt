@@ -1,0 +1,4 @@
+skinmap_test(skinmap_slam_tests
+  SOURCES bundle_adjustment_test.cc map_descriptor_index_test.cc marker_scale_test.cc skin_map_file_test.cc
+          skin_slam_test.cc
+  LIBS skinmap_slam skinmap_simulation)

@@ -1,0 +1,96 @@
+#include "engine/slam/map_descriptor_index.h"
+
+#include <random>
+
+#include "engine/core/error.h"
+
+#include <gtest/gtest.h>
+
+namespace skinmap {
+namespace {
+
+// Map points with two noisy views of a random SIFT-like descriptor each (integers
+// 0..255, as OpenCV's SIFT gives), and queries that are third noisy views of half of them.
+struct DescriptorWorld {
+  SkinMap map;
+  FrameFeatures query;
+  std::vector<int> truth;  // point of each query row
+};
+
+DescriptorWorld make_world(int points, double noise, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> value(0, 80);
+  std::normal_distribution<double> jitter(0.0, noise);
+  DescriptorWorld w;
+  std::vector<cv::Mat> base;
+  for (int p = 0; p < points; ++p) {
+    cv::Mat d(1, 128, CV_32F);
+    for (int j = 0; j < 128; ++j) d.at<float>(j) = static_cast<float>(value(rng));
+    base.push_back(d);
+  }
+  auto noisy = [&](const cv::Mat& d) {
+    cv::Mat out(1, 128, CV_32F);
+    for (int j = 0; j < 128; ++j) {
+      out.at<float>(j) = static_cast<float>(std::clamp(std::round(d.at<float>(j) + jitter(rng)), 0.0, 255.0));
+    }
+    return out;
+  };
+  for (int k = 0; k < 2; ++k) {
+    Keyframe frame;
+    for (int p = 0; p < points; ++p) {
+      frame.features.keypoints.emplace_back(0.f, 0.f, 1.f);
+      frame.features.undistorted.emplace_back(0.0, 0.0);
+      frame.features.descriptors.push_back(noisy(base[static_cast<std::size_t>(p)]));
+    }
+    w.map.add_keyframe(std::move(frame));
+  }
+  for (int p = 0; p < points; ++p) {
+    const int index = w.map.add_point(Eigen::Vector3d::Zero());
+    w.map.add_observation(index, 0, p);
+    w.map.add_observation(index, 1, p);
+  }
+  for (int p = 0; p < points; p += 2) {
+    w.query.keypoints.emplace_back(0.f, 0.f, 1.f);
+    w.query.undistorted.emplace_back(0.0, 0.0);
+    w.query.descriptors.push_back(noisy(base[static_cast<std::size_t>(p)]));
+    w.truth.push_back(p);
+  }
+  return w;
+}
+
+double precision(const std::vector<PointMatch>& matches, const std::vector<int>& truth) {
+  int correct = 0;
+  for (const PointMatch& m : matches) correct += truth[static_cast<std::size_t>(m.keypoint)] == m.point ? 1 : 0;
+  return matches.empty() ? 0.0 : static_cast<double>(correct) / static_cast<double>(matches.size());
+}
+
+TEST(MapDescriptorIndex, RetrievesTheRightPointsWithBothCriteria) {
+  const DescriptorWorld w = make_world(2000, 6.0, 1);
+  for (const RetrievalCriterion criterion : {RetrievalCriterion::kDistinctPointRatio, RetrievalCriterion::kThesis}) {
+    RetrievalOptions options;
+    options.criterion = criterion;
+    const MapDescriptorIndex index(w.map, options);
+    EXPECT_EQ(index.descriptor_count(), 4000u);
+    const std::vector<PointMatch> matches = index.retrieve(w.query);
+    EXPECT_GT(matches.size(), 0.8 * w.truth.size()) << static_cast<int>(criterion);
+    EXPECT_GT(precision(matches, w.truth), 0.98) << static_cast<int>(criterion);
+  }
+}
+
+TEST(MapDescriptorIndex, IndexesOnlyTheChosenPoints) {
+  const DescriptorWorld w = make_world(400, 6.0, 2);
+  const MapDescriptorIndex index(w.map, RetrievalOptions{}, [](int p) { return p % 4 == 0; });
+  EXPECT_EQ(index.descriptor_count(), 200u);
+  for (const PointMatch& m : index.retrieve(w.query)) EXPECT_EQ(m.point % 4, 0);
+}
+
+TEST(MapDescriptorIndex, RejectsBadOptions) {
+  RetrievalOptions options;
+  options.neighbours = 2;
+  EXPECT_NE(options.check().find("neighbours"), std::string::npos);
+  SkinMap empty;
+  EXPECT_THROW(MapDescriptorIndex(empty, options), Error);
+}
+
+}  // namespace
+}  // namespace skinmap

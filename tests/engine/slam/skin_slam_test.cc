@@ -1,0 +1,108 @@
+#include "engine/slam/skin_slam.h"
+
+#include <gtest/gtest.h>
+
+#include "engine/core/error.h"
+#include "engine/geometry/trajectory_error.h"
+#include "engine/simulation/simulator.h"
+
+namespace skinmap {
+namespace {
+
+class SceneFrames : public CameraFrameSource {
+ public:
+  explicit SceneFrames(const sim::SimulatedScene& scene) : scene_(scene) {}
+  std::size_t size() const override { return scene_.frame_count(); }
+  cv::Mat camera_frame(std::size_t index) override { return scene_.render_camera(index); }
+
+ private:
+  const sim::SimulatedScene& scene_;
+};
+
+struct SlamRun {
+  SlamResult slam;
+  TrajectoryError error;
+  std::size_t tracked = 0;
+};
+
+// The tissue held still (no pulse or breathing motion, gel not drifting, focus fixed):
+// with rigid skin the map must be accurate; what non-rigid skin costs is the bench's.
+sim::SimulationOptions rigid_skin() {
+  sim::SimulationOptions simulation;
+  simulation.camera.skin_motion_mm = 0.0;
+  simulation.camera.gel_drift = 0.0;
+  simulation.camera.focus_breathing_mm = 0.0;
+  return simulation;
+}
+
+SlamRun run_slam(const sim::SimulationOptions& simulation) {
+  const sim::SimulatedScene scene(simulation);
+  SceneFrames frames(scene);
+  SlamOptions options;
+  options.marker_size_mm = simulation.marker ? simulation.marker_size_mm : 0.0;
+  SlamRun r;
+  r.slam = run_skin_slam(frames, scene.camera(), options, Progress::none());
+  std::vector<std::optional<Rigid3>> estimated;
+  std::vector<Rigid3> truth;
+  for (std::size_t i = 0; i < r.slam.frames.size(); ++i) {
+    const SlamFrame& f = r.slam.frames[i];
+    r.tracked += f.tracked ? 1 : 0;
+    estimated.push_back(f.tracked ? std::optional<Rigid3>(f.camera_from_world.inverse() * scene.camera_from_image())
+                                  : std::nullopt);
+    truth.push_back(scene.world_from_image(i));
+  }
+  r.error = *trajectory_error(estimated, truth, !r.slam.metric);
+  return r;
+}
+
+TEST(SkinSlam, TracksNaturalSkinOnALimbWithMetricScaleFromTheMarker) {
+  sim::SimulationOptions simulation = rigid_skin();
+  simulation.seed = 11;
+  simulation.surface = sim::SurfaceType::kCylinder;
+  simulation.path.length_mm = 25.0;
+  const SlamRun r = run_slam(simulation);
+  EXPECT_EQ(r.tracked, r.slam.frames.size());
+  ASSERT_TRUE(r.slam.metric);
+  ASSERT_TRUE(r.slam.marker);
+  EXPECT_GE(r.slam.marker->views, 3);
+  EXPECT_GE(r.slam.map.keyframe_count(), 4);
+  // Ultrasound image poses relative to the first image, metric, against ground truth.
+  EXPECT_LT(r.error.max_translation_mm, 2.0);
+  EXPECT_LT(r.error.max_rotation_deg, 2.0);
+  EXPECT_LT(r.error.drift_mm_per_10mm, 0.8);
+  // Every tracked frame has a pose covariance, and it is small but not zero.
+  for (const SlamFrame& f : r.slam.frames) {
+    ASSERT_TRUE(f.covariance);
+    const double translation_variance = f.covariance->bottomRightCorner<3, 3>().trace();
+    EXPECT_GT(translation_variance, 0.0);
+    EXPECT_LT(translation_variance, 1.0);
+  }
+}
+
+TEST(SkinSlam, TracksEveryFrameOfATattooWithoutMarkerInArbitraryScale) {
+  sim::SimulationOptions simulation = rigid_skin();
+  simulation.seed = 12;
+  simulation.surface = sim::SurfaceType::kCurved;
+  simulation.texture.kind = sim::TextureKind::kArtificial;
+  simulation.marker = false;
+  simulation.path.length_mm = 25.0;
+  const SlamRun r = run_slam(simulation);
+  EXPECT_EQ(r.tracked, r.slam.frames.size());
+  EXPECT_FALSE(r.slam.metric);
+  EXPECT_FALSE(r.slam.marker);
+  // After fitting the free scale, the trajectory's shape is right.
+  EXPECT_LT(r.error.max_translation_mm, 1.5);
+  EXPECT_LT(r.error.max_rotation_deg, 1.5);
+}
+
+TEST(SkinSlam, RefusesBadOptionsNamingTheField) {
+  SlamOptions options;
+  options.tracking.min_inliers = 2;
+  EXPECT_EQ(options.check(), "tracking.min_inliers must be at least 6");
+  const sim::SimulatedScene scene(sim::SimulationOptions{});
+  SceneFrames frames(scene);
+  EXPECT_THROW(run_skin_slam(frames, scene.camera(), options, Progress::none()), Error);
+}
+
+}  // namespace
+}  // namespace skinmap

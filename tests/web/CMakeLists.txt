@@ -1,0 +1,13 @@
+# Browser end-to-end test of web/ (issue 9): node drives Debian's Chromium through
+# playwright-core against a real `skinmap serve`. It skips, saying why, when node,
+# Chromium or web/node_modules is missing (a fresh clone without them still passes).
+# Screenshots land in BUILD/web-artifacts.
+find_program(SKINMAP_NODE node)
+if(SKINMAP_NODE)
+  add_test(NAME web_e2e COMMAND ${SKINMAP_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/e2e.mjs)
+  set_tests_properties(web_e2e PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600 LABELS web
+    ENVIRONMENT "SKINMAP_BINARY=$<TARGET_FILE:skinmap>;SKINMAP_WEB_ARTIFACTS=${CMAKE_BINARY_DIR}/web-artifacts")
+else()
+  add_test(NAME web_e2e COMMAND ${CMAKE_COMMAND} -E echo "SKIP: node not found; the browser test needs Node.js and web/node_modules")
+  set_tests_properties(web_e2e PROPERTIES SKIP_REGULAR_EXPRESSION "SKIP:" LABELS web)
+endif()
