@@ -29,11 +29,10 @@ std::string png_field(const nlohmann::json& body, const std::string& field) {
   }
   const std::string& text = body[field].get_ref<const std::string&>();
   std::string bytes(boost::beast::detail::base64::decoded_size(text.size()), '\0');
-  const auto [written, read] = boost::beast::detail::base64::decode(bytes.data(), text.data(), text.size());
-  bytes.resize(written);
+  bytes.resize(boost::beast::detail::base64::decode(bytes.data(), text.data(), text.size()).first);
   static const std::string kPngSignature = "\x89PNG\r\n\x1a\n";
   const std::vector<unsigned char> raw(bytes.begin(), bytes.end());
-  if (read != text.size() || bytes.compare(0, kPngSignature.size(), kPngSignature) != 0 ||
+  if (bytes.compare(0, kPngSignature.size(), kPngSignature) != 0 ||
       cv::imdecode(raw, cv::IMREAD_UNCHANGED).empty()) {
     throw BadRequest{http::status::bad_request, "bad_field", field + ": not a readable base64 PNG"};
   }

@@ -38,7 +38,8 @@ TEST(ServerApi, HealthNeedsNoTokenAndEveryOtherRouteRefusesRequestsWithoutOne) {
   EXPECT_EQ(health.status, 200);
   EXPECT_EQ(health.json()["status"], "ok");
   const std::map<std::string, std::int64_t> ids = {{"patient_id", 1}, {"visit_id", 1}, {"upload_id", 1},
-                                                   {"session_id", 1}, {"job_id", 1},   {"artifact_id", 1}};
+                                                   {"session_id", 1}, {"job_id", 1},   {"artifact_id", 1},
+                                                   {"target_id", 1}};
   std::size_t checked = 0;
   for (const auto& [method, pattern] : registered_routes()) {
     if (pattern == "/api/v1/health") continue;
