@@ -9,23 +9,13 @@
 
 #include "bench/harness/bench_report.h"
 #include "engine/planar/planar_tracker.h"
+#include "engine/simulation/scene_camera_frames.h"
 #include "engine/simulation/simulator.h"
 
 namespace {
 
 using namespace skinmap;
 using namespace skinmap::sim;
-
-// Frames rendered on demand, never written to disk.
-class SceneFrames : public CameraFrameSource {
- public:
-  explicit SceneFrames(const SimulatedScene& scene) : scene_(scene) {}
-  std::size_t size() const override { return scene_.frame_count(); }
-  cv::Mat camera_frame(std::size_t index) override { return scene_.render_camera(index); }
-
- private:
-  const SimulatedScene& scene_;
-};
 
 struct Errors {
   double mean_mm = 0, max_mm = 0, mean_deg = 0, max_deg = 0, drift_per_10mm = 0, travel_mm = 0;
@@ -86,7 +76,7 @@ int main(int argc, char** argv) {
     const SimulatedScene scene(options);
     const std::string name = to_string(path);
     for (const bool reanchor : {false, true}) {
-      SceneFrames frames(scene);
+      SceneCameraFrames frames(scene);
       PlanarTrackerOptions tracker;
       tracker.marker_size_mm = options.marker_size_mm;
       tracker.reanchor = reanchor;

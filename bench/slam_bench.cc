@@ -21,6 +21,7 @@
 #include "bench/harness/bench_report.h"
 #include "engine/core/log.h"
 #include "engine/geometry/trajectory_error.h"
+#include "engine/simulation/scene_camera_frames.h"
 #include "engine/simulation/simulator.h"
 #include "engine/io/session_bundle.h"
 #include "engine/slam/frame_tracker.h"
@@ -31,16 +32,6 @@ namespace {
 
 using namespace skinmap;
 using namespace skinmap::sim;
-
-class SceneFrames : public CameraFrameSource {
- public:
-  explicit SceneFrames(const SimulatedScene& scene) : scene_(scene) {}
-  std::size_t size() const override { return scene_.frame_count(); }
-  cv::Mat camera_frame(std::size_t index) override { return scene_.render_camera(index); }
-
- private:
-  const SimulatedScene& scene_;
-};
 
 // The sweep played forwards then backwards: the probe returns over skin it mapped,
 // which is what loop closure is for.
@@ -170,7 +161,7 @@ struct Outcome {
 };
 
 Outcome run_case(const SimulatedScene& scene, const SlamOptions& options) {
-  SceneFrames frames(scene);
+  SceneCameraFrames frames(scene);
   Outcome out;
   const auto start = std::chrono::steady_clock::now();
   out.slam = run_skin_slam(frames, scene.camera(), options, Progress::none());

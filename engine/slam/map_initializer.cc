@@ -30,7 +30,6 @@ struct PairTrial {
 std::optional<PairTrial> try_pair(const FrameFeatures& a, const FrameFeatures& b, const ViewGeometry& view,
                                   const InitializationOptions& options) {
   const std::vector<cv::DMatch> matches = match_descriptors(a.descriptors, b.descriptors, options.matching);
-  log(LogLevel::kDebug, "slam.initial_pair_matches", {{"matches", matches.size()}});
   if (static_cast<int>(matches.size()) < options.min_inliers) return std::nullopt;
   std::vector<Eigen::Vector2d> pa, pb;
   for (const cv::DMatch& m : matches) {
@@ -38,7 +37,6 @@ std::optional<PairTrial> try_pair(const FrameFeatures& a, const FrameFeatures& b
     pb.push_back(b.undistorted[static_cast<std::size_t>(m.trainIdx)]);
   }
   const auto relative = estimate_relative_pose(pa, pb, view.K, options.relative_pose);
-  log(LogLevel::kDebug, "slam.initial_pair_relative_pose", {{"inliers", relative ? relative->inlier_count : -1}});
   if (!relative || relative->inlier_count < options.min_inliers) return std::nullopt;
   PairTrial trial;
   trial.second_from_first = relative->second_from_first;

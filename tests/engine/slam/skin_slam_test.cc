@@ -4,20 +4,11 @@
 
 #include "engine/core/error.h"
 #include "engine/geometry/trajectory_error.h"
+#include "engine/simulation/scene_camera_frames.h"
 #include "engine/simulation/simulator.h"
 
 namespace skinmap {
 namespace {
-
-class SceneFrames : public CameraFrameSource {
- public:
-  explicit SceneFrames(const sim::SimulatedScene& scene) : scene_(scene) {}
-  std::size_t size() const override { return scene_.frame_count(); }
-  cv::Mat camera_frame(std::size_t index) override { return scene_.render_camera(index); }
-
- private:
-  const sim::SimulatedScene& scene_;
-};
 
 struct SlamRun {
   SlamResult slam;
@@ -37,7 +28,7 @@ sim::SimulationOptions rigid_skin() {
 
 SlamRun run_slam(const sim::SimulationOptions& simulation) {
   const sim::SimulatedScene scene(simulation);
-  SceneFrames frames(scene);
+  sim::SceneCameraFrames frames(scene);
   SlamOptions options;
   options.marker_size_mm = simulation.marker ? simulation.marker_size_mm : 0.0;
   SlamRun r;
@@ -100,7 +91,7 @@ TEST(SkinSlam, RefusesBadOptionsNamingTheField) {
   options.tracking.min_inliers = 2;
   EXPECT_EQ(options.check(), "tracking.min_inliers must be at least 6");
   const sim::SimulatedScene scene(sim::SimulationOptions{});
-  SceneFrames frames(scene);
+  sim::SceneCameraFrames frames(scene);
   EXPECT_THROW(run_skin_slam(frames, scene.camera(), options, Progress::none()), Error);
 }
 
