@@ -1,5 +1,7 @@
 #include "engine/slam/guided_matching.h"
 
+#include "engine/slam/keypoint_grid.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -45,54 +47,6 @@ std::vector<int> points_in_view(const SkinMap& map, const Rigid3& camera_from_wo
   return visible;
 }
 
-namespace {
-
-// Keypoints bucketed by ideal pixel position, for window queries.
-class KeypointGrid {
- public:
-  KeypointGrid(const std::vector<Eigen::Vector2d>& pixels, double cell) : cell_(cell) {
-    double max_x = 1.0, max_y = 1.0, min_x = 0.0, min_y = 0.0;
-    for (const auto& p : pixels) {
-      max_x = std::max(max_x, p.x());
-      max_y = std::max(max_y, p.y());
-      min_x = std::min(min_x, p.x());
-      min_y = std::min(min_y, p.y());
-    }
-    origin_ = Eigen::Vector2d(min_x, min_y);
-    cols_ = static_cast<int>((max_x - min_x) / cell_) + 1;
-    rows_ = static_cast<int>((max_y - min_y) / cell_) + 1;
-    cells_.resize(static_cast<std::size_t>(cols_ * rows_));
-    for (std::size_t i = 0; i < pixels.size(); ++i) {
-      cells_[static_cast<std::size_t>(index(pixels[i]))].push_back(static_cast<int>(i));
-    }
-  }
-
-  template <typename Visit>
-  void for_each_near(const Eigen::Vector2d& centre, double radius, Visit&& visit) const {
-    const int c0 = std::max(0, static_cast<int>(std::floor((centre.x() - radius - origin_.x()) / cell_)));
-    const int c1 = std::min(cols_ - 1, static_cast<int>(std::floor((centre.x() + radius - origin_.x()) / cell_)));
-    const int r0 = std::max(0, static_cast<int>(std::floor((centre.y() - radius - origin_.y()) / cell_)));
-    const int r1 = std::min(rows_ - 1, static_cast<int>(std::floor((centre.y() + radius - origin_.y()) / cell_)));
-    for (int r = r0; r <= r1; ++r) {
-      for (int c = c0; c <= c1; ++c) {
-        for (int i : cells_[static_cast<std::size_t>(r * cols_ + c)]) visit(i);
-      }
-    }
-  }
-
- private:
-  int index(const Eigen::Vector2d& p) const {
-    const int c = std::clamp(static_cast<int>((p.x() - origin_.x()) / cell_), 0, cols_ - 1);
-    const int r = std::clamp(static_cast<int>((p.y() - origin_.y()) / cell_), 0, rows_ - 1);
-    return r * cols_ + c;
-  }
-  double cell_;
-  Eigen::Vector2d origin_;
-  int cols_ = 1, rows_ = 1;
-  std::vector<std::vector<int>> cells_;
-};
-
-}  // namespace
 
 std::vector<PointMatch> match_by_projection(const SkinMap& map, const std::vector<int>& candidates,
                                             const FrameFeatures& features, const Rigid3& camera_from_world,

@@ -15,8 +15,10 @@ namespace skinmap {
 
 struct GuidedMatchOptions {
   double window_px = 20.0;  // search radius around each projection (ideal pixels)
-  // SIFT descriptors are 0..255 per entry; L2 distances of true matches on skin stay
-  // well below this, random pairs are near 400-500.
+  // SIFT descriptors are 0..255 per entry; random pairs are near 400-500 apart. Under
+  // gel drift, defocus and scale change, true matches between consecutive realistic
+  // simulated frames spread from ~150 to ~450 (median ~300), but the ones beyond this
+  // bound are mostly gel moving over the skin: admitting them (380) doubled the drift.
   float max_distance = 260.0f;
   // The best keypoint must beat the second best in the window by this ratio.
   double ratio = 0.85;

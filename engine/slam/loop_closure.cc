@@ -110,8 +110,7 @@ std::optional<LoopClosureEvent> close_loop(SkinMap& map, int keyframe, const Vie
     event.linked_observations += links;
     event.merged_points += merges;
   }
-  BundleAdjustmentOptions global = options.bundle;
-  global.threads = options.threads;
+  const BundleAdjustmentOptions& global = options.bundle;  // one thread: repeatable
   event.bundle = adjust_whole_map(map, view.K, global);
   return event;
 }

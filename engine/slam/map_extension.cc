@@ -4,7 +4,8 @@
 #include <map>
 
 #include "engine/estimators/triangulation.h"
-#include "engine/features/descriptor_matching.h"
+#include "engine/slam/epipolar_matching.h"
+#include "engine/slam/surface_consistency.h"
 
 namespace skinmap {
 
@@ -40,12 +41,11 @@ double median(std::vector<double> values) {
   return values[values.size() / 2];
 }
 
-// The partner with enough shared points whose median parallax is largest, preferring
-// those reaching `min_partner_parallax_deg` with the most overlap.
-int choose_partner(const SkinMap& map, int keyframe, const MappingOptions& options, double* parallax) {
-  int best = -1;
-  double best_parallax = 0.0;
-  int best_shared = 0;
+// Recent keyframes sharing enough points with `keyframe` at a median parallax of at
+// least `min_parallax_deg`, the widest baseline first (its points are the best
+// conditioned; the later partners add points the first could not see).
+std::vector<std::pair<int, double>> rank_partners(const SkinMap& map, int keyframe, const MappingOptions& options) {
+  std::vector<std::pair<int, double>> ranked;
   const int first = std::max(0, keyframe - options.partner_candidates);
   for (int k = keyframe - 1; k >= first; --k) {
     std::vector<double> parallaxes;
@@ -60,28 +60,11 @@ int choose_partner(const SkinMap& map, int keyframe, const MappingOptions& optio
     }
     if (parallaxes.size() < 20) continue;
     const double m = median(parallaxes);
-    const int shared = static_cast<int>(parallaxes.size());
-    const bool enough = m >= options.min_partner_parallax_deg;
-    const bool best_enough = best_parallax >= options.min_partner_parallax_deg;
-    const bool better = best < 0 || (enough && !best_enough) || (enough && best_enough && shared > best_shared) ||
-                        (!enough && !best_enough && m > best_parallax);
-    if (better) {
-      best = k;
-      best_parallax = m;
-      best_shared = shared;
-    }
+    if (m >= options.min_parallax_deg) ranked.emplace_back(k, m);
   }
-  *parallax = best_parallax;
-  return best_parallax >= options.min_parallax_deg ? best : -1;
-}
-
-// Sampson distance (px) of a correspondence under the fundamental matrix F.
-double sampson(const Eigen::Matrix3d& F, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
-  const Eigen::Vector3d x = a.homogeneous(), y = b.homogeneous();
-  const Eigen::Vector3d Fx = F * x, Fty = F.transpose() * y;
-  const double e = y.dot(Fx);
-  const double d = Fx.x() * Fx.x() + Fx.y() * Fx.y() + Fty.x() * Fty.x() + Fty.y() * Fty.y();
-  return d > 0.0 ? std::abs(e) / std::sqrt(d) : 1e9;
+  std::sort(ranked.begin(), ranked.end(), [](const auto& x, const auto& y) { return x.second > y.second; });
+  if (static_cast<int>(ranked.size()) > options.max_partners) ranked.resize(static_cast<std::size_t>(options.max_partners));
+  return ranked;
 }
 
 int triangulate_with_partner(SkinMap& map, int keyframe, int partner, const ViewGeometry& view,
@@ -96,27 +79,24 @@ int triangulate_with_partner(SkinMap& map, int keyframe, int partner, const View
     if (b.point_of_keypoint[i] < 0) free_b.push_back(static_cast<int>(i));
   }
   if (free_a.empty() || free_b.empty()) return 0;
-  cv::Mat da(static_cast<int>(free_a.size()), 128, CV_32F), db(static_cast<int>(free_b.size()), 128, CV_32F);
-  for (std::size_t i = 0; i < free_a.size(); ++i) a.features.descriptors.row(free_a[i]).copyTo(da.row(static_cast<int>(i)));
-  for (std::size_t i = 0; i < free_b.size(); ++i) b.features.descriptors.row(free_b[i]).copyTo(db.row(static_cast<int>(i)));
-  const std::vector<cv::DMatch> matches = match_descriptors(da, db, options.matching);
-
+  std::vector<double> depths;
+  for (int p : a.point_of_keypoint) {
+    if (p >= 0 && map.point(p).valid) depths.push_back((a.camera_from_world * map.point(p).position).z());
+  }
+  if (depths.size() < 10) return 0;
   const Rigid3 b_from_a = b.camera_from_world * a.camera_from_world.inverse();
-  const Eigen::Vector3d t = b_from_a.translation;
-  Eigen::Matrix3d tx;
-  tx << 0, -t.z(), t.y(), t.z(), 0, -t.x(), -t.y(), t.x(), 0;
+  const std::vector<std::pair<int, int>> matches =
+      match_along_epipolar_lines(a.features, free_a, b.features, free_b, b_from_a, view.K,
+                                 depth_range_of(std::move(depths), options.depth_margin), options.search);
+
   const Eigen::Matrix3d K_inv = view.K.inverse();
-  const Eigen::Matrix3d F = K_inv.transpose() * tx * b_from_a.rotation_matrix() * K_inv;
   const std::vector<Rigid3> poses = {a.camera_from_world, b.camera_from_world};
   const double limit = options.triangulation_px * options.triangulation_px;
   std::vector<std::pair<int, int>> accepted;
   std::vector<Eigen::Vector3d> positions;
-  for (const cv::DMatch& m : matches) {
-    const int ka = free_a[static_cast<std::size_t>(m.queryIdx)];
-    const int kb = free_b[static_cast<std::size_t>(m.trainIdx)];
+  for (const auto& [ka, kb] : matches) {
     const Eigen::Vector2d& pa = a.features.undistorted[static_cast<std::size_t>(ka)];
     const Eigen::Vector2d& pb = b.features.undistorted[static_cast<std::size_t>(kb)];
-    if (sampson(F, pa, pb) > options.epipolar_px) continue;
     const auto X = triangulate_point(poses, {(K_inv * pa.homogeneous()).hnormalized(),
                                              (K_inv * pb.homogeneous()).hnormalized()});
     if (!X) continue;
@@ -128,12 +108,27 @@ int triangulate_with_partner(SkinMap& map, int keyframe, int partner, const View
     accepted.emplace_back(ka, kb);
     positions.push_back(*X);
   }
+  DepthSamples references, candidates;
+  for (std::size_t kp = 0; kp < a.point_of_keypoint.size(); ++kp) {
+    const int p = a.point_of_keypoint[kp];
+    if (p < 0 || !map.point(p).valid) continue;
+    references.pixels.push_back(a.features.undistorted[kp]);
+    references.depths.push_back((a.camera_from_world * map.point(p).position).z());
+  }
   for (std::size_t i = 0; i < accepted.size(); ++i) {
+    candidates.pixels.push_back(a.features.undistorted[static_cast<std::size_t>(accepted[i].first)]);
+    candidates.depths.push_back((a.camera_from_world * positions[i]).z());
+  }
+  const std::vector<bool> on_skin = consistent_with_local_surface(references, candidates, options.surface);
+  int added = 0;
+  for (std::size_t i = 0; i < accepted.size(); ++i) {
+    if (!on_skin[i]) continue;
+    ++added;
     const int p = map.add_point(positions[i]);
     map.add_observation(p, keyframe, accepted[i].first);
     map.add_observation(p, partner, accepted[i].second);
   }
-  return static_cast<int>(accepted.size());
+  return added;
 }
 
 }  // namespace
@@ -151,8 +146,13 @@ MapExtension extend_map(SkinMap& map, std::size_t frame_index, const FrameFeatur
   for (const PointMatch& m : tracked.inlier_matches) {
     if (map.point(m.point).valid) map.add_observation(m.point, result.keyframe, m.keypoint);
   }
-  result.partner = choose_partner(map, result.keyframe, options, &result.partner_parallax_deg);
-  if (result.partner >= 0) result.new_points = triangulate_with_partner(map, result.keyframe, result.partner, view, options);
+  for (const auto& [partner, parallax] : rank_partners(map, result.keyframe, options)) {
+    if (result.partner < 0) {
+      result.partner = partner;
+      result.partner_parallax_deg = parallax;
+    }
+    result.new_points += triangulate_with_partner(map, result.keyframe, partner, view, options);
+  }
   std::vector<int> variable = {result.keyframe};
   for (int k : covisible_keyframes(map, result.keyframe, options.local_neighbours)) {
     if (k != 0) variable.push_back(k);  // the first keyframe holds the world frame

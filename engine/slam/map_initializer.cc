@@ -8,6 +8,8 @@
 #include "engine/estimators/relative_pose.h"
 #include "engine/estimators/triangulation.h"
 #include "engine/features/descriptor_matching.h"
+#include "engine/slam/epipolar_matching.h"
+#include "engine/slam/surface_consistency.h"
 
 namespace skinmap {
 
@@ -45,26 +47,56 @@ std::optional<PairTrial> try_pair(const FrameFeatures& a, const FrameFeatures& b
   const Eigen::Matrix3d K_inv = view.K.inverse();
   const std::vector<Rigid3> poses = {Rigid3::identity(), trial.second_from_first};
   const double limit = options.relative_pose.threshold_px * options.relative_pose.threshold_px;
-  std::vector<double> parallaxes;
-  for (std::size_t i = 0; i < matches.size(); ++i) {
-    if (!relative->inliers[i]) continue;
-    const auto X = triangulate_point(poses, {(K_inv * pa[i].homogeneous()).hnormalized(),
-                                             (K_inv * pb[i].homogeneous()).hnormalized()});
-    if (!X) continue;
-    bool good = true;
-    for (std::size_t v = 0; v < 2 && good; ++v) {
-      const Eigen::Vector3d c = poses[v] * *X;
-      const Eigen::Vector2d observed = v == 0 ? pa[i] : pb[i];
-      good = c.z() > 0.0 && ((view.K * c).hnormalized() - observed).squaredNorm() < limit;
+  const auto triangulate_pairs = [&](const std::vector<std::pair<int, int>>& pairs) {
+    std::vector<Triangulated> points;
+    for (const auto& [ka, kb] : pairs) {
+      const Eigen::Vector2d& xa = a.undistorted[static_cast<std::size_t>(ka)];
+      const Eigen::Vector2d& xb = b.undistorted[static_cast<std::size_t>(kb)];
+      const auto X = triangulate_point(poses, {(K_inv * xa.homogeneous()).hnormalized(),
+                                               (K_inv * xb.homogeneous()).hnormalized()});
+      if (!X) continue;
+      bool good = true;
+      for (std::size_t v = 0; v < 2 && good; ++v) {
+        const Eigen::Vector3d c = poses[v] * *X;
+        good = c.z() > 0.0 && ((view.K * c).hnormalized() - (v == 0 ? xa : xb)).squaredNorm() < limit;
+      }
+      if (!good) continue;
+      const double parallax = parallax_deg(poses[0], poses[1], *X);
+      // Features that move with the camera (glints of the LED on the gel, vignetting
+      // blobs) fit any forward motion and triangulate near infinity: keep them out.
+      if (parallax < options.min_point_parallax_deg) continue;
+      points.push_back({ka, kb, *X, parallax});
     }
-    if (!good) continue;
-    const double parallax = parallax_deg(poses[0], poses[1], *X);
-    // Features that move with the camera (glints of the LED on the gel, vignetting
-    // blobs) fit any forward motion and triangulate near infinity: keep them out.
-    if (parallax < options.min_point_parallax_deg) continue;
-    trial.points.push_back({matches[i].queryIdx, matches[i].trainIdx, *X, parallax});
-    parallaxes.push_back(parallax);
+    return points;
+  };
+  std::vector<std::pair<int, int>> inlier_pairs;
+  for (std::size_t i = 0; i < matches.size(); ++i) {
+    if (relative->inliers[i]) inlier_pairs.emplace_back(matches[i].queryIdx, matches[i].trainIdx);
   }
+  trial.points = triangulate_pairs(inlier_pairs);
+  if (static_cast<int>(trial.points.size()) < options.min_inliers) return std::nullopt;
+  // With the pose known, the search along epipolar segments finds most of the
+  // correspondences the ratio test over all keypoints threw away.
+  std::vector<double> depths;
+  for (const Triangulated& t : trial.points) depths.push_back(t.position.z());
+  std::vector<Triangulated> dense = triangulate_pairs(match_along_epipolar_lines(
+      a, {}, b, {}, trial.second_from_first, view.K, depth_range_of(std::move(depths), options.depth_margin),
+      options.search));
+  if (dense.size() > trial.points.size()) trial.points = std::move(dense);
+  DepthSamples samples;
+  for (const Triangulated& t : trial.points) {
+    samples.pixels.push_back(a.undistorted[static_cast<std::size_t>(t.query)]);
+    samples.depths.push_back(t.position.z());
+  }
+  const std::vector<bool> on_skin = consistent_with_local_surface({}, samples, options.surface);
+  std::vector<Triangulated> kept;
+  for (std::size_t i = 0; i < trial.points.size(); ++i) {
+    if (on_skin[i]) kept.push_back(trial.points[i]);
+  }
+  trial.points = std::move(kept);
+  if (static_cast<int>(trial.points.size()) < options.min_inliers) return std::nullopt;
+  std::vector<double> parallaxes;
+  for (const Triangulated& t : trial.points) parallaxes.push_back(t.parallax);
   if (static_cast<int>(trial.points.size()) < options.min_inliers) return std::nullopt;
   std::nth_element(parallaxes.begin(), parallaxes.begin() + static_cast<long>(parallaxes.size() / 2), parallaxes.end());
   trial.median_parallax = parallaxes[parallaxes.size() / 2];

@@ -51,7 +51,7 @@ class SessionSlam {
     progress_.begin("skin slam", static_cast<std::int64_t>(n));
     auto start = Clock::now();
     BundleAdjustmentOptions bundle = options_.bundle;
-    bundle.threads = options_.threads;
+    bundle.threads = 1;  // multi-threaded Ceres sums in varying order: results would differ run to run
     result_.initialization = initialize_map(map(), stream_, 0, view_, options_.initialization, bundle);
     result_.times.initialization = seconds_since(start);
     if (!result_.initialization) {
@@ -147,9 +147,8 @@ class SessionSlam {
     auto start = Clock::now();
     FrameLocalization loc = track_frame(map(), streamed.features, predicted, view_, options_.tracking, false);
     const bool had_previous = lost_ == 0;
-    if (loc.tracked && had_previous &&
-        (camera_centre(loc.camera_from_world) - camera_centre(predicted)).norm() >
-            options_.tracking.max_prediction_error_mm) {
+    const double jump = loc.tracked ? (camera_centre(loc.camera_from_world) - camera_centre(predicted)).norm() : 0.0;
+    if (loc.tracked && had_previous && jump > options_.tracking.max_prediction_error_mm) {
       loc = FrameLocalization{};  // a jump the probe cannot make between frames
     }
     bool relocalized = false;
@@ -161,6 +160,10 @@ class SessionSlam {
     SlamFrame& frame = result_.frames[i];
     frame.matches = loc.matches;
     reset_velocity_ = false;
+    log(LogLevel::kDebug, "slam.frame",
+        {{"frame", i}, {"tracked", loc.tracked}, {"prediction_error", jump}, {"relocalized", relocalized},
+         {"matches", loc.matches},
+         {"inliers", loc.inliers}, {"keypoints", streamed.features.keypoints.size()}, {"map_points", map().valid_point_count()}});
     if (!loc.tracked) {
       ++lost_;
       progress_.advance();
@@ -186,7 +189,7 @@ class SessionSlam {
         needs_keyframe(inlier_coverage(loc, streamed.features, view_), loc.inliers, options_.mapping)) {
       start = Clock::now();
       BundleAdjustmentOptions bundle = options_.bundle;
-      bundle.threads = options_.threads;
+      bundle.threads = 1;  // multi-threaded Ceres sums in varying order: results would differ run to run
       bundle.max_iterations = options_.mapping.local_iterations;
       const MapExtension extension =
           extend_map(map(), i, streamed.features, loc, view_, options_.mapping, bundle);
@@ -225,6 +228,7 @@ class SessionSlam {
       const FrameRecord& record = records_[i];
       std::vector<Eigen::Vector3d> points;
       std::vector<Eigen::Vector2d> pixels;
+      std::vector<int> point_ids;
       Rigid3 initial = frame.camera_from_world;
       if (keyframe_of_frame[i] >= 0) {
         const Keyframe& key = map().keyframe(keyframe_of_frame[i]);
@@ -232,6 +236,7 @@ class SessionSlam {
         for (std::size_t kp = 0; kp < key.point_of_keypoint.size(); ++kp) {
           const int p = key.point_of_keypoint[kp];
           if (p < 0) continue;
+          point_ids.push_back(p);
           points.push_back(map().point(p).position);
           pixels.push_back(key.features.undistorted[kp]);
         }
@@ -244,6 +249,7 @@ class SessionSlam {
         for (std::size_t j = 0; j < record.points.size(); ++j) {
           const int p = map().resolve(record.points[j]);
           if (p < 0) continue;
+          point_ids.push_back(p);
           points.push_back(map().point(p).position);
           pixels.push_back(record.pixels[j]);
         }
@@ -263,6 +269,13 @@ class SessionSlam {
       frame.inliers = refined.inliers;
       frame.rms_px = refined.rms_px;
       if (refined.covariance) frame.covariance = *refined.covariance * std::max(refined.rms_px * refined.rms_px, 0.01);
+      frame.map_points.clear();
+      frame.pixels.clear();
+      for (std::size_t j = 0; j < points.size(); ++j) {
+        if (!refined.inlier[j]) continue;
+        frame.map_points.push_back(point_ids[j]);
+        frame.pixels.push_back(pixels[j]);
+      }
     }
   }
 

@@ -37,6 +37,11 @@ struct SlamFrame {
   // Pose covariance from the final refinement (rotation in rad, translation in map
   // units; scaled by the measured reprojection variance).
   std::optional<Eigen::Matrix<double, 6, 6>> covariance;
+  // The final refinement's inlier correspondences: map point index (into the result's
+  // map) and the ideal (undistorted) pixel it was seen at, so later stages such as pose
+  // fusion can re-solve the pose against the fixed map.
+  std::vector<int> map_points;
+  std::vector<Eigen::Vector2d> pixels;
 };
 
 struct SlamStageTimes {

@@ -11,6 +11,9 @@ std::string prefixed(const std::string& prefix, const std::string& bad) {
 std::string InitializationOptions::check() const {
   if (auto bad = prefixed("matching", matching.check()); !bad.empty()) return bad;
   if (auto bad = prefixed("relative_pose", relative_pose.check()); !bad.empty()) return bad;
+  if (auto bad = prefixed("search", search.check()); !bad.empty()) return bad;
+  if (!(depth_margin >= 0.0)) return "depth_margin must not be negative";
+  if (auto bad = prefixed("surface", surface.check()); !bad.empty()) return bad;
   if (!(min_median_parallax_deg > 0.0 && min_median_parallax_deg < 60.0)) {
     return "min_median_parallax_deg must be in (0, 60)";
   }
@@ -35,12 +38,13 @@ std::string TrackingOptions::check() const {
 std::string MappingOptions::check() const {
   if (!(min_coverage > 0.0 && min_coverage <= 1.0)) return "min_coverage must be in (0, 1]";
   if (min_tracked < 0) return "min_tracked must not be negative";
-  if (auto bad = prefixed("matching", matching.check()); !bad.empty()) return bad;
-  if (!(epipolar_px > 0.0)) return "epipolar_px must be positive";
+  if (auto bad = prefixed("search", search.check()); !bad.empty()) return bad;
+  if (!(depth_margin >= 0.0)) return "depth_margin must not be negative";
+  if (auto bad = prefixed("surface", surface.check()); !bad.empty()) return bad;
   if (!(triangulation_px > 0.0)) return "triangulation_px must be positive";
   if (!(min_parallax_deg > 0.0)) return "min_parallax_deg must be positive";
-  if (!(min_partner_parallax_deg > 0.0)) return "min_partner_parallax_deg must be positive";
   if (partner_candidates < 1) return "partner_candidates must be at least 1";
+  if (max_partners < 1) return "max_partners must be at least 1";
   if (local_neighbours < 0) return "local_neighbours must not be negative";
   if (local_iterations < 1) return "local_iterations must be at least 1";
   return {};

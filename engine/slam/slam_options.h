@@ -9,15 +9,20 @@
 #include "engine/features/feature_extractor.h"
 #include "engine/features/scale_marker_detector.h"
 #include "engine/slam/bundle_adjustment.h"
+#include "engine/slam/epipolar_matching.h"
 #include "engine/slam/guided_matching.h"
 #include "engine/slam/map_descriptor_index.h"
 #include "engine/slam/marker_scale.h"
+#include "engine/slam/surface_consistency.h"
 
 namespace skinmap {
 
 struct InitializationOptions {
-  MatchOptions matching;
-  RansacOptions relative_pose;  // five-point RANSAC, 2 px as in the thesis
+  MatchOptions matching;        // the five-point pose from ratio-test matches ...
+  RansacOptions relative_pose;  // ... in RANSAC, 2 px as in the thesis; then the initial
+  EpipolarMatchOptions search;  // points from a search along the epipolar segments
+  double depth_margin = 0.3;    // widening of the inliers' depth range for that search
+  SurfaceConsistencyOptions surface;  // initial points off the skin's local surface dropped
   // The second frame is the first one after the first whose triangulated inliers reach
   // this median parallax (a baseline of ~2 mm at the rig's 27.5 mm working distance).
   double min_median_parallax_deg = 4.0;
@@ -50,12 +55,19 @@ struct MappingOptions {
   // `min_tracked` inliers remain.
   double min_coverage = 0.5;
   int min_tracked = 80;
-  MatchOptions matching;           // new correspondences with the partner keyframe
-  double epipolar_px = 2.0;        // Sampson distance limit for new correspondences
+  // New correspondences with the partner keyframe, searched along epipolar segments
+  // over the depths of the keyframe's tracked points widened by `depth_margin`.
+  EpipolarMatchOptions search;
+  double depth_margin = 0.3;
+  SurfaceConsistencyOptions surface;  // new points off the skin's local surface dropped
   double triangulation_px = 2.0;   // reprojection limit in both views
   double min_parallax_deg = 1.5;   // per new point
-  double min_partner_parallax_deg = 3.0;  // median over shared points, to pick the partner
-  int partner_candidates = 6;      // most recent keyframes considered as partner
+  // Partners: of the most recent `partner_candidates` keyframes, up to `max_partners`
+  // whose median parallax over shared points reaches min_parallax_deg, widest first.
+  // Three partners tripled the points but raised the drift of realistic linear sweeps
+  // by a third (0.50 against 0.37 mm per 10 mm): the extra points are short-lived.
+  int partner_candidates = 6;
+  int max_partners = 1;
   int local_neighbours = 3;        // keyframes adjusted with the new one (thesis: three)
   int local_iterations = 10;       // solver iterations of the local adjustment
 
@@ -97,7 +109,7 @@ struct SlamOptions {
   ScaleMarkerOptions marker;
   MarkerFitOptions marker_fit;
   double marker_size_mm = 0.0;  // 0: no marker, arbitrary scale
-  int threads = 2;              // feature extraction and bundle adjustment
+  int threads = 2;              // feature extraction (bundle adjustment runs on one, to repeat exactly)
 
   std::string check() const;
 };

@@ -86,6 +86,27 @@ TEST(SkinSlam, TracksEveryFrameOfATattooWithoutMarkerInArbitraryScale) {
   EXPECT_LT(r.error.max_rotation_deg, 1.5);
 }
 
+// A clinic re-running a session (and the server re-running an interrupted job) gets the
+// same poses to the last bit, whatever the threads' timing.
+TEST(SkinSlam, SameSessionGivesIdenticalPosesOnEveryRun) {
+  sim::SimulationOptions simulation;  // realistic defaults
+  simulation.seed = 13;
+  simulation.path.length_mm = 12.0;
+  const SlamRun first = run_slam(simulation);
+  const SlamRun second = run_slam(simulation);
+  ASSERT_GT(first.tracked, first.slam.frames.size() / 2);
+  ASSERT_EQ(first.slam.frames.size(), second.slam.frames.size());
+  for (std::size_t i = 0; i < first.slam.frames.size(); ++i) {
+    const SlamFrame& a = first.slam.frames[i];
+    const SlamFrame& b = second.slam.frames[i];
+    ASSERT_EQ(a.tracked, b.tracked) << "frame " << i;
+    if (!a.tracked) continue;
+    EXPECT_EQ(a.camera_from_world.translation, b.camera_from_world.translation) << "frame " << i;
+    EXPECT_EQ(a.camera_from_world.rotation.coeffs(), b.camera_from_world.rotation.coeffs()) << "frame " << i;
+  }
+  EXPECT_EQ(first.slam.map.valid_point_count(), second.slam.map.valid_point_count());
+}
+
 TEST(SkinSlam, RefusesBadOptionsNamingTheField) {
   SlamOptions options;
   options.tracking.min_inliers = 2;
