@@ -31,7 +31,12 @@ paths:
   /api/v1/metrics:
     get:
       operationId: getMetrics
-      summary: Counters and gauges in the Prometheus text format.
+      summary: Counters and gauges in the Prometheus text format (needs the metrics scope).
+      description: |
+        Server-wide figures (requests by route, connections, jobs by state of all clinics), so
+        they need a token with the `metrics` scope, which `skinmap clinic add` gives only when
+        asked: `skinmap clinic add ops --scopes metrics` makes an operator's token that reads
+        the metrics and no clinic's rows. Clinic tokens ("read write") answer 403.
       responses:
         '200':
           description: Prometheus exposition text (version 0.0.4).
@@ -39,6 +44,7 @@ paths:
             text/plain:
               schema: {type: string}
         '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
   /api/v1/patients:
     get:
       operationId: listPatients
@@ -541,10 +547,37 @@ paths:
         '400': {$ref: '#/components/responses/BadRequest'}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '404': {$ref: '#/components/responses/NotFound'}
+  /api/v1/ws-tickets:
+    post:
+      operationId: createWebSocketTicket
+      summary: A single-use ticket for opening the WebSocket from a browser (needs the read scope).
+      description: |
+        Browsers cannot set Authorization on a WebSocket, and a long-lived token must not
+        travel in a URL. A ticket is random (32 bytes), valid for one upgrade within
+        `ttl_s` seconds (30 by default, `skinmap serve --ws-ticket-ttl-s`), carries the
+        token's clinic and scopes, and is spent when used (a second use answers 401). The
+        server holds only its SHA-256, in memory, so a restart invalidates outstanding tickets.
+        A ticket is not a bearer token for any other route.
+      responses:
+        '201':
+          description: 'The ticket, shown once (Cache-Control: no-store).'
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/WsTicket'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
   /api/v1/ws:
     get:
       operationId: openWebSocket
       summary: WebSocket upgrade for job events (messages in api/websocket.schema.json).
+      description: |
+        Authenticated by `Authorization: Bearer TOKEN` (programs) or, without that header,
+        by `?ticket=` from `POST /api/v1/ws-tickets` (browsers). Either way the socket sees
+        only the clinic's jobs.
+      security:
+        - bearer: []
+        - {}
+      parameters:
+        - {name: ticket, in: query, required: false, description: 'A ticket from POST /api/v1/ws-tickets (smt_ + 64 hex digits), single use.', schema: {type: string, pattern: '^smt_[0-9a-f]{64}$'}}
       responses:
         '101':
           description: Switching protocols.
@@ -554,7 +587,7 @@ components:
     bearer:
       type: http
       scheme: bearer
-      description: 'smk_ followed by 64 hex digits, from `skinmap clinic add`; stored only as SHA-256.'
+      description: 'smk_ followed by 64 hex digits, from `skinmap clinic add`; stored only as SHA-256. Scopes: read (GET routes, WebSocket tickets), write (changes), metrics (GET /api/v1/metrics only).'
   parameters:
     patient_id: {name: patient_id, in: path, required: true, schema: {type: integer, minimum: 1}}
     visit_id: {name: visit_id, in: path, required: true, schema: {type: integer, minimum: 1}}
@@ -571,6 +604,11 @@ components:
           schema: {$ref: '#/components/schemas/Error'}
     Unauthorized:
       description: No valid bearer token.
+      content:
+        application/json:
+          schema: {$ref: '#/components/schemas/Error'}
+    Forbidden:
+      description: The token lacks the route's scope (write for changes, metrics for /api/v1/metrics).
       content:
         application/json:
           schema: {$ref: '#/components/schemas/Error'}
@@ -595,6 +633,14 @@ components:
         application/json:
           schema: {$ref: '#/components/schemas/Error'}
   schemas:
+    WsTicket:
+      type: object
+      required: [ticket, expires_at, ttl_s, url]
+      properties:
+        ticket: {type: string, pattern: '^smt_[0-9a-f]{64}$'}
+        expires_at: {type: integer, description: Unix seconds after which the ticket is refused.}
+        ttl_s: {type: integer}
+        url: {type: string, description: 'Path and query to open, relative to the server (ws: or wss: scheme).'}
     Error:
       type: object
       required: [error, message]

@@ -4,7 +4,7 @@
 //   WebSocket fan-out of job events to 50 subscribers, the server's memory.
 // The load is bounded (fixed request counts) and goes to 127.0.0.1 only.
 //
-// Usage: bench_server [--upload-mb N] [--results DIR]
+// Usage: bench_server [--upload-mb N] [--results DIR]   (env SKINMAP_BINARY: the skinmap to run)
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -13,6 +13,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <random>
@@ -142,7 +143,8 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--results") && i + 1 < argc) results = argv[++i];
     if (!std::strcmp(argv[i], "--upload-mb") && i + 1 < argc) upload_mb = std::atoi(argv[++i]);
   }
-  const std::string binary = SKINMAP_BINARY_DEFAULT;
+  // SKINMAP_BINARY: another build's skinmap (e.g. before a change), measured the same way.
+  const std::string binary = std::getenv("SKINMAP_BINARY") ? std::getenv("SKINMAP_BINARY") : SKINMAP_BINARY_DEFAULT;
   const fs::path work = fs::temp_directory_path() / ("skinmap-bench-server-" + std::to_string(::getpid()));
   fs::create_directories(work);
   bench::BenchReport report("server", "skinmap serve over loopback: uploads, latency under 20 clients, WebSocket fan-out");
@@ -169,8 +171,10 @@ int main(int argc, char** argv) {
       std::ifstream in(work / "session.tar", std::ios::binary);
       bundle.assign(std::istreambuf_iterator<char>(in), {});
     }
-    auto upload = [&](const std::string& bytes, std::size_t chunk, const std::string& then_queue) {
-      nlohmann::json declare = {{"size", bytes.size()}, {"sha256", storage::sha256_hex(bytes)}};
+    double last_put_s = 0;  // the final PUT: its bytes, then the server's SHA-256 and validation
+    auto upload = [&](const std::string& bytes, std::size_t chunk, const std::string& then_queue,
+                      const std::string& sha256 = "") {
+      nlohmann::json declare = {{"size", bytes.size()}, {"sha256", sha256.empty() ? storage::sha256_hex(bytes) : sha256}};
       if (!then_queue.empty()) declare["then_queue"] = then_queue;
       const std::int64_t id = http.request("POST", "/api/v1/visits/" + std::to_string(visit) + "/uploads",
                                            declare.dump(), auth(token)).json()["id"];
@@ -178,7 +182,10 @@ int main(int argc, char** argv) {
       for (std::size_t off = 0; off < bytes.size(); off += chunk) {
         auto h = auth(token);
         h["Upload-Offset"] = std::to_string(off);
-        last = http.request("PUT", "/api/v1/uploads/" + std::to_string(id), bytes.substr(off, chunk), h);
+        const auto p0 = Clock::now();
+        last = http.request_bytes("PUT", "/api/v1/uploads/" + std::to_string(id), bytes.data() + off,
+                                  std::min(chunk, bytes.size() - off), h);
+        last_put_s = std::chrono::duration<double>(Clock::now() - p0).count();
       }
       return last;
     };
@@ -252,10 +259,13 @@ int main(int argc, char** argv) {
       fs::copy_file(src, work / "big.copy", fs::copy_options::overwrite_existing);
       ::sync();
       const double copy_s = std::chrono::duration<double>(Clock::now() - c0).count();
+      // The client hashes before it declares the upload (as the browser does), untimed.
+      const std::string big_sha = storage::sha256_hex(big);
       const auto u0 = Clock::now();
-      const HttpReply last = upload(big, 64 << 20, "");
+      const HttpReply last = upload(big, 64 << 20, "", big_sha);
       const double upload_s = std::chrono::duration<double>(Clock::now() - u0).count();
       const double mib = static_cast<double>(upload_mb);
+      report.add({"upload: last 64 MiB chunk incl. server SHA-256 + validation", last_put_s, "s", "", ""});
       report.add({"file copy + sync", mib / copy_s, "MiB/s", "", "std::filesystem::copy_file of the same bytes"});
       report.add_with_ratio({"upload in 64 MiB chunks", mib / upload_s, "MiB/s", "file copy + sync",
                              "streamed to disk, then SHA-256 and validation (random bytes: answered " +

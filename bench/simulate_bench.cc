@@ -10,6 +10,7 @@
 #include <cstring>
 #include <ctime>
 #include <string>
+#include <thread>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -50,6 +51,7 @@ int main(int argc, char** argv) {
                             "against writing as many flat frames with cv::imwrite.");
   report.set_parameter("runs", runs);
   report.set_parameter("opencv_threads", threads);
+  report.set_parameter("frame_workers", static_cast<int>(std::thread::hardware_concurrency()));
   report.set_parameter("camera", "640x480 BGR PNG");
   report.set_parameter("ultrasound", "300x400 grey PNG");
 
@@ -92,16 +94,28 @@ int main(int argc, char** argv) {
   report.add({"write flat frames (baseline)", frames / floor_t.median_s, "frames/s", "",
               "cv::imwrite of a flat camera and ultrasound image per frame"});
 
-  double cpu_s = 0.0;
-  const auto simulate_t = bench::time_runs(runs, [&] {
-    const std::clock_t c0 = std::clock();
-    sim::SimulationOptions o = options;
-    o.overwrite = true;
-    sim::simulate(o, work / "session", Progress::none());
-    cpu_s = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
-  });
+  // One frame at a time (each frame still uses all OpenCV threads inside), then frames
+  // rendered in parallel on all hardware threads (the default), both in this run.
+  auto run_simulate = [&](int frame_threads, double& cpu_s) {
+    return bench::time_runs(runs, [&] {
+      const std::clock_t c0 = std::clock();
+      sim::SimulationOptions o = options;
+      o.overwrite = true;
+      o.threads = frame_threads;
+      sim::simulate(o, work / "session", Progress::none());
+      cpu_s = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
+    });
+  };
+  double serial_cpu_s = 0.0, cpu_s = 0.0;
+  const auto serial_t = run_simulate(1, serial_cpu_s);
+  report.add_with_ratio({"simulate default session, one frame at a time", frames / serial_t.median_s, "frames/s",
+                         "write flat frames (baseline)", "wall time including the scene setup; --threads 1"});
+  const auto simulate_t = run_simulate(0, cpu_s);
   report.add_with_ratio({"simulate default session", frames / simulate_t.median_s, "frames/s",
-                         "write flat frames (baseline)", "wall time including the scene setup"});
+                         "write flat frames (baseline)",
+                         "wall time including the scene setup; frames rendered in parallel (the default)"});
+  report.add({"parallel frames speed-up", serial_t.median_s / simulate_t.median_s, "x", "",
+              "wall time one frame at a time / in parallel, same run"});
   report.add({"simulate CPU time per frame", 1e3 * cpu_s / frames, "ms", "",
               "all threads, last run, setup included: what a frame costs a loaded machine"});
   report.add({"simulate frames/s CPU-bound on 2 cores", 2.0 * frames / cpu_s, "frames/s", "",

@@ -10,7 +10,7 @@ packages=(
   libsqlite3-dev libssl-dev libyaml-dev libvtk9-dev
   nlohmann-json3-dev libcli11-dev libarchive-dev zlib1g-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  chromium chromium-driver   # browser tests of web/ (tests/web)
+  chromium chromium-driver firefox-esr xvfb   # browser tests of web/ (tests/web)
 )
 
 missing=()

@@ -19,4 +19,5 @@ add_subdirectory(slam)      # skin SLAM: mapping, tracking, relocalization, loop
 add_subdirectory(simulation)  # synthetic scan sessions with ground truth (skinmap simulate)
 add_subdirectory(volume)      # freehand 3D compounding, reslicing, PLUS sequences (no VTK)
 add_subdirectory(surface)     # segmentation, surfaces, volume/area, STL/VTP/VTI (the only VTK user)
+add_subdirectory(fusion)      # Bayesian pose fusion of camera, ultrasound and motion prior (thesis 2.3)
 add_subdirectory(pipelines)  # whole reconstructions: session in, spec outputs out

@@ -21,6 +21,7 @@ App::App(ServerOptions opts, storage::EmbeddedStore s)
     : options(std::move(opts)),
       store(std::move(s)),
       limiter(options.rate_per_s, options.rate_burst),
+      ws_tickets(std::chrono::seconds(options.ws_ticket_ttl_s)),
       blocking(static_cast<std::size_t>(options.blocking_threads)) {
   jobs = std::make_unique<JobRunner>(*store.storage, *store.jobs, *store.blobs, store.data_dir / "work", hub,
                                      options.job_workers, threads_per_job(options));

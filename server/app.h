@@ -17,6 +17,7 @@
 #include "server/rate_limiter.h"
 #include "server/router.h"
 #include "server/server_options.h"
+#include "server/ws_tickets.h"
 #include "storage/embedded_store.h"
 
 namespace skinmap {
@@ -46,6 +47,7 @@ class App {
   Metrics metrics;
   RateLimiter limiter;
   EventHub hub;
+  WsTickets ws_tickets;
   Router router;
   std::unique_ptr<JobRunner> jobs;
   boost::asio::thread_pool blocking;

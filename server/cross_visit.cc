@@ -9,6 +9,7 @@
 #include "engine/io/session_bundle.h"
 #include "engine/pipelines/relocalization.h"
 #include "server/visit_alignment.h"
+#include "server/volume_reframe.h"
 
 namespace fs = std::filesystem;
 
@@ -124,7 +125,21 @@ std::vector<storage::NewArtifact> align_to_first_visit(JobRun& run, SessionBundl
                                 {"rotation_spread_deg", alignment->rotation_spread_deg}};
   const fs::path report_path = run.work_dir / "first_visit_relocalization.json";
   write_file_atomically(report_path, summary.dump(2));
-  return {json_artifact(poses_path, "poses", run.blobs), json_artifact(report_path, "report", run.blobs)};
+  std::vector<storage::NewArtifact> artifacts = {json_artifact(poses_path, "poses", run.blobs),
+                                                 json_artifact(report_path, "report", run.blobs)};
+  // The same voxels placed in the first visit's frame, so both visits reslice on one plane.
+  if (fs::exists(reconstruction_dir / "volume.mha")) {
+    const fs::path volume_path = run.work_dir / "first_visit_volume.mha";
+    write_volume_mha(volume_path,
+                     volume_in_frame(read_volume_mha(reconstruction_dir / "volume.mha"), alignment->first_from_this), true);
+    storage::NewArtifact v;
+    v.kind = "volume";
+    v.name = volume_path.filename().string();
+    v.media_type = "application/octet-stream";
+    v.blob = run.blobs.put_file(volume_path);
+    artifacts.push_back(std::move(v));
+  }
+  return artifacts;
 }
 
 }  // namespace skinmap::server

@@ -32,7 +32,8 @@ void relocalize_into(JobRun& run, SessionBundle& bundle, const MapOfVisit& map, 
 
 // The follow-up of a reconstruct job whose outputs are in `reconstruction_dir`: stores
 // the transform (from this visit to the first) and returns the artifacts
-// first_visit_poses.json and first_visit_relocalization.json. Empty when the patient has
+// first_visit_poses.json, first_visit_relocalization.json and first_visit_volume.mha
+// (volume.mha's voxels placed in the first visit's frame). Empty when the patient has
 // no earlier mapped visit or this session is not metric.
 std::vector<storage::NewArtifact> align_to_first_visit(JobRun& run, SessionBundle& bundle, const storage::Visit& visit,
                                                        const std::filesystem::path& reconstruction_dir);

@@ -4,6 +4,11 @@
 #include <boost/asio/post.hpp>
 #include <boost/beast/websocket/rfc6455.hpp>
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 #include <limits>
 
 #include "engine/core/error.h"
@@ -36,6 +41,12 @@ bool has_body(const http::request_parser<http::empty_body>& p) {
   return p.chunked() || (p.content_length() && *p.content_length() > 0);
 }
 
+// Up to 4 MiB per socket read: each read takes whatever the kernel holds (loopback
+// buffers grow to several MiB) and goes to the file at once, so bytes that reached the
+// server are on disk (a killed server resumes from them); Beast's parser reads at most
+// 64 KiB per call, which ran at about a sixth of a plain file copy on this machine.
+constexpr std::size_t kUploadBuffer = 4u << 20;
+
 }  // namespace
 
 HttpSession::HttpSession(net::ip::tcp::socket&& socket, App& app) : stream_(std::move(socket)), app_(app) {
@@ -46,6 +57,7 @@ HttpSession::HttpSession(net::ip::tcp::socket&& socket, App& app) : stream_(std:
 }
 
 HttpSession::~HttpSession() {
+  if (upload_fd_ >= 0) ::close(upload_fd_);
   if (release_) release_();
   --app_.metrics.http_connections;
 }
@@ -73,7 +85,6 @@ void HttpSession::read_header() {
   // compares Content-Length against an empty optional.
   header_parser_->body_limit(std::numeric_limits<std::uint64_t>::max());
   string_parser_.reset();
-  file_parser_.reset();
   ctx_ = RequestContext{};
   route_ = nullptr;
   idle_ = true;
@@ -118,14 +129,27 @@ void HttpSession::on_header(beast::error_code ec, std::size_t) {
   const bool upgrade = beast::websocket::is_upgrade(req);
   if (upgrade && ctx_.path == "/api/v1/ws") {
     route_label_ = "/api/v1/ws";
-    const auto grant = app_.authenticate(ctx_.headers);
+    // A bearer header (programs) or a single-use ticket in the query (browsers, which
+    // cannot set headers on a WebSocket); never a long-lived token in the URL.
+    const bool by_header = ctx_.headers.find(http::field::authorization) != ctx_.headers.end();
+    const auto ticket = ctx_.query.find("ticket");
+    std::optional<storage::TokenGrant> grant;
+    if (by_header) {
+      grant = app_.authenticate(ctx_.headers);
+    } else if (ticket != ctx_.query.end()) {
+      grant = app_.ws_tickets.redeem(ticket->second);
+    }
     if (!grant) {
-      StringResponse res = error_response(http::status::unauthorized, "unauthorized", "a valid bearer token is required");
+      StringResponse res = error_response(
+          http::status::unauthorized, "unauthorized",
+          ticket != ctx_.query.end() && !by_header
+              ? "the ticket is unknown, expired or already used; POST /api/v1/ws-tickets for a new one"
+              : "a valid bearer token or ?ticket= from POST /api/v1/ws-tickets is required");
       res.set(http::field::www_authenticate, "Bearer");
       return write(std::move(res), true);
     }
     if (!app_.limiter.allow("clinic " + std::to_string(grant->clinic_id) + " " +
-                            std::string(ctx_.headers[http::field::authorization]))) {
+                            (by_header ? std::string(ctx_.headers[http::field::authorization]) : "ws-ticket"))) {
       ++app_.metrics.rate_limited;
       return write(error_response(http::status::too_many_requests, "rate_limited", "too many requests"), true);
     }
@@ -188,9 +212,14 @@ void HttpSession::on_header(beast::error_code ec, std::size_t) {
     }
     if (upload.refusal) return write(std::move(*upload.refusal), has_body(*header_parser_));
     release_ = std::move(upload.release);
+    if (header_parser_->chunked() || !header_parser_->content_length()) {
+      return write(error_response(http::status::length_required, "length_required",
+                                  "a chunk needs Content-Length (chunked transfer encoding is not accepted)"),
+                   true);
+    }
     if (!upload.file.empty()) {
       ctx_.body_file = upload.file;
-      return read_upload_body(upload.file, fs::file_size(upload.file));
+      return read_upload_body(upload.file, fs::file_size(upload.file), *header_parser_->content_length());
     }
   }
   read_json_body();
@@ -203,41 +232,79 @@ void HttpSession::read_json_body() {
   http::async_read(stream_, buffer_, *string_parser_, beast::bind_front_handler(&HttpSession::on_body, shared_from_this()));
 }
 
-void HttpSession::read_upload_body(const fs::path& file, std::uint64_t offset) {
-  file_parser_.emplace(std::move(*header_parser_));
-  file_parser_->body_limit(app_.options.max_chunk_bytes);
-  beast::error_code ec;
-  // append_existing + seek: Beast 1.74's "append" mode truncates the file.
-  file_parser_->get().body().open(file.c_str(), beast::file_mode::append_existing, ec);
-  if (!ec) file_parser_->get().body().file().seek(offset, ec);
-  if (ec) {
-    return write(error_response(http::status::internal_server_error, "internal", "cannot open the upload's file"), true);
+// The chunk's length was checked against max_chunk_bytes and the declared size by the
+// route's prepare step; here exactly Content-Length bytes go to the file at `offset`.
+void HttpSession::read_upload_body(const fs::path& file, std::uint64_t offset, std::uint64_t length) {
+  upload_fd_ = ::open(file.c_str(), O_WRONLY | O_CLOEXEC);
+  if (upload_fd_ < 0 || ::lseek(upload_fd_, static_cast<off_t>(offset), SEEK_SET) < 0) {
+    return end_upload(false, true);
   }
-  ctx_.body_bytes = offset;  // becomes the count of bytes this request appended in on_body
-  // Beast sizes each socket read by the buffer's spare capacity; without room it reads
-  // (and writes to the file) about 1 KiB at a time, ~20 MiB/s on this machine.
-  buffer_.reserve(std::max<std::size_t>(buffer_.capacity(), 1 << 20));
-  stream_.expires_after(std::chrono::seconds(app_.options.upload_timeout_s));
-  http::async_read(stream_, buffer_, *file_parser_, beast::bind_front_handler(&HttpSession::on_body, shared_from_this()));
+  ctx_.body_bytes = 0;
+  upload_left_ = length;
+  if (!upload_buffer_) upload_buffer_ = std::make_unique<char[]>(kUploadBuffer);
+  // Body bytes that arrived together with the headers.
+  const std::size_t early = static_cast<std::size_t>(std::min<std::uint64_t>({buffer_.size(), upload_left_, kUploadBuffer}));
+  upload_fill_ = net::buffer_copy(net::buffer(upload_buffer_.get(), early), buffer_.data());
+  buffer_.consume(upload_fill_);
+  upload_left_ -= upload_fill_;
+  stream_.expires_after(std::chrono::seconds(app_.options.upload_timeout_s));  // for the whole chunk
+  read_upload_more();
 }
 
-void HttpSession::on_body(beast::error_code ec, std::size_t) {
-  if (file_parser_) {
-    beast::error_code ignored;
-    file_parser_->get().body().file().close(ignored);
-    std::error_code fec;
-    const std::uint64_t size = fs::file_size(ctx_.body_file, fec);
-    ctx_.body_bytes = fec ? 0 : size - ctx_.body_bytes;
+void HttpSession::read_upload_more() {
+  if (!flush_upload()) return end_upload(false, true);
+  if (upload_left_ == 0) return end_upload(true);
+  const std::size_t room = static_cast<std::size_t>(std::min<std::uint64_t>(kUploadBuffer, upload_left_));
+  stream_.async_read_some(net::buffer(upload_buffer_.get(), room),
+                          [self = shared_from_this()](beast::error_code ec, std::size_t n) {
+                            self->upload_fill_ += n;
+                            self->upload_left_ -= n;
+                            if (ec) {
+                              // The client went away mid-chunk: what arrived is kept, and
+                              // GET /uploads/{id} tells where to resume.
+                              const bool written = self->flush_upload();
+                              return self->end_upload(false, !written);
+                            }
+                            self->read_upload_more();
+                          });
+}
+
+bool HttpSession::flush_upload() {
+  std::size_t done = 0;
+  while (done < upload_fill_) {
+    const ssize_t n = ::write(upload_fd_, upload_buffer_.get() + done, upload_fill_ - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      log(LogLevel::kError, "http.upload_write_failed", {{"file", ctx_.body_file.string()}, {"error", std::strerror(errno)}});
+      upload_fill_ = 0;
+      return false;
+    }
+    done += static_cast<std::size_t>(n);
   }
-  if (ec == http::error::body_limit) {
-    return write(error_response(http::status::payload_too_large, "too_large", "the request body is too large"), true);
+  ctx_.body_bytes += done;
+  upload_fill_ = 0;
+  return true;
+}
+
+void HttpSession::end_upload(bool complete, bool disk_failed) {
+  if (upload_fd_ >= 0) ::close(upload_fd_);
+  upload_fd_ = -1;
+  if (disk_failed) {
+    return write(error_response(http::status::internal_server_error, "internal", "the server could not store the chunk"),
+                 true);
   }
-  if (ec) {
-    // The client went away mid-body: for an upload the bytes already on disk stay, and
-    // GET /uploads/{id} tells where to resume.
+  if (!complete) {
     if (ctx_.body_bytes > 0) app_.metrics.upload_bytes += ctx_.body_bytes;
     return close();
   }
+  dispatch_handler();
+}
+
+void HttpSession::on_body(beast::error_code ec, std::size_t) {
+  if (ec == http::error::body_limit) {
+    return write(error_response(http::status::payload_too_large, "too_large", "the request body is too large"), true);
+  }
+  if (ec) return close();
   if (string_parser_) ctx_.body = std::move(string_parser_->get().body());
   dispatch_handler();
 }

@@ -1,6 +1,7 @@
 // One HTTP/1.1 connection: reads a request's headers first, routes and authenticates
 // it, then reads the body - into memory for JSON routes (bounded), straight into the
-// upload's file for upload chunks - and answers; keep-alive loops. A WebSocket upgrade
+// upload's file for upload chunks (Content-Length only, read in large pieces) - and
+// answers; keep-alive loops. A WebSocket upgrade
 // of /api/v1/ws hands the socket to a WsSession.
 #pragma once
 
@@ -31,7 +32,10 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   void read_header();
   void on_header(boost::beast::error_code ec, std::size_t);
   void read_json_body();
-  void read_upload_body(const std::filesystem::path& file, std::uint64_t offset);
+  void read_upload_body(const std::filesystem::path& file, std::uint64_t offset, std::uint64_t length);
+  void read_upload_more();
+  bool flush_upload();
+  void end_upload(bool complete, bool disk_failed = false);
   void on_body(boost::beast::error_code ec, std::size_t);
   void dispatch_handler();
   Response invoke();
@@ -47,7 +51,12 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   boost::beast::flat_buffer buffer_;
   std::optional<http::request_parser<http::empty_body>> header_parser_;
   std::optional<http::request_parser<http::string_body>> string_parser_;
-  std::optional<http::request_parser<http::file_body>> file_parser_;
+  // Upload chunks bypass Beast's body parser, which reads at most 64 KiB per call: each
+  // socket read (up to 4 MiB) goes straight to the file.
+  int upload_fd_ = -1;
+  std::uint64_t upload_left_ = 0;
+  std::size_t upload_fill_ = 0;
+  std::unique_ptr<char[]> upload_buffer_;
   std::shared_ptr<Response> pending_;
   RequestContext ctx_;
   const Route* route_ = nullptr;

@@ -50,6 +50,16 @@ void add_record_routes(App& app) {
     res.body() = std::move(text);
     res.prepare_payload();
     return res;
+  }).scope = "metrics";  // server-wide figures: an operator's token, not any clinic's
+
+  // A ticket carries the token's clinic and scopes; it is spent by one WebSocket upgrade.
+  r.add(http::verb::post, "/api/v1/ws-tickets", [&app](RequestContext& c) -> Response {
+    const WsTicket t = app.ws_tickets.issue(storage::TokenGrant{c.clinic_id, c.scopes});
+    StringResponse res = json_response(
+        http::status::created,
+        {{"ticket", t.ticket}, {"expires_at", t.expires_at}, {"ttl_s", app.options.ws_ticket_ttl_s}, {"url", "/api/v1/ws?ticket=" + t.ticket}});
+    res.set(http::field::cache_control, "no-store");
+    return res;
   });
 
   r.add(http::verb::get, "/api/v1/patients", [&app](RequestContext& c) -> Response {

@@ -54,6 +54,12 @@ Server::Server(ServerOptions options) : acceptor_(ioc_) {
   clear_folder(options.data_dir / "scratch");
   clear_folder(options.data_dir / "work");
   requeued_ = store.jobs->recover_interrupted(options.max_job_attempts);
+  // An upload accepted just before a crash may still lack the job it asked for.
+  for (const storage::AwaitingJob& a : store.storage->sessions_awaiting_job()) {
+    const storage::Job job = store.jobs->enqueue(a.clinic_id, a.session_id, a.kind, "{}");
+    log(LogLevel::kWarning, "serve.queued_missing_job",
+        {{"session_id", a.session_id}, {"job_id", job.id}, {"kind", a.kind}});
+  }
   app_ = std::make_unique<App>(std::move(options), std::move(store));
 }
 

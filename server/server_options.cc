@@ -14,6 +14,7 @@ std::string ServerOptions::check() const {
   if (request_timeout_s < 1) return "request_timeout_s: must be at least 1";
   if (upload_timeout_s < 1) return "upload_timeout_s: must be at least 1";
   if (!(rate_per_s > 0) || !(rate_burst >= 1)) return "rate_per_s/rate_burst: must be positive (burst at least 1)";
+  if (ws_ticket_ttl_s < 1 || ws_ticket_ttl_s > 3600) return "ws_ticket_ttl_s: must be 1..3600";
   if (max_job_attempts < 1) return "max_job_attempts: must be at least 1";
   if (data_dir.empty()) return "data_dir: must be set";
   return "";

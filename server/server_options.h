@@ -24,6 +24,7 @@ struct ServerOptions {
   int upload_timeout_s = 900;                    // one chunk's body
   double rate_per_s = 200;                       // requests per token (or per address) and second
   double rate_burst = 400;
+  int ws_ticket_ttl_s = 30;                      // a WebSocket ticket must be used within this
   int max_job_attempts = 3;                      // runs of a job interrupted by crashes
   bool decode_images_on_upload = true;           // full decode check in upload validation
 

@@ -76,6 +76,13 @@ struct SessionRecord {
   std::string created_at;
 };
 
+// A session whose upload asked for a job (then_queue) that was never queued.
+struct AwaitingJob {
+  Id clinic_id = 0;
+  Id session_id = 0;
+  std::string kind;
+};
+
 struct Job {
   Id id = 0;
   Id clinic_id = 0;

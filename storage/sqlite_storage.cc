@@ -241,6 +241,17 @@ SessionRecord SqliteStorage::accept_upload(Id upload_id, const BlobRef& bundle, 
   return record;
 }
 
+std::vector<AwaitingJob> SqliteStorage::sessions_awaiting_job() {
+  std::lock_guard lock(c_->mutex());
+  Statement st = c_->db().prepare(
+      "SELECT s.clinic_id, s.id, u.then_queue FROM sessions s JOIN uploads u ON u.id = s.upload_id "
+      "WHERE u.state = 'ready' AND u.then_queue IS NOT NULL "
+      "AND NOT EXISTS (SELECT 1 FROM jobs j WHERE j.session_id = s.id) ORDER BY s.id");
+  std::vector<AwaitingJob> out;
+  while (st.step()) out.push_back({st.int64(0), st.int64(1), st.text(2)});
+  return out;
+}
+
 std::vector<SessionRecord> SqliteStorage::list_sessions(Id clinic_id, Id visit_id) {
   std::lock_guard lock(c_->mutex());
   Statement st = c_->db().prepare(

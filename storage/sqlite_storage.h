@@ -37,6 +37,7 @@ class SqliteStorage : public Storage {
   void put_reslice(Id artifact_id, const std::string& params_key, const BlobRef& png) override;
   std::vector<SkinMapRecord> list_skin_maps(Id clinic_id, Id patient_id) override;
   std::vector<VisitTransform> list_visit_transforms(Id clinic_id, Id patient_id) override;
+  std::vector<AwaitingJob> sessions_awaiting_job() override;
   void put_skin_map(const NewSkinMap& map) override;
   void put_visit_transform(const NewVisitTransform& transform) override;
   RealignmentTarget create_realignment_target(Id clinic_id, const NewRealignmentTarget& target) override;

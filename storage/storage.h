@@ -41,6 +41,11 @@ class Storage {
   virtual SessionRecord accept_upload(Id upload_id, const BlobRef& bundle, const std::string& manifest_json,
                                       std::int64_t frames) = 0;
 
+  // Sessions of accepted uploads with then_queue but no job at all: left by a process
+  // killed between accept_upload and enqueue. The server queues them at start, so an
+  // accepted upload never ends without its job (the job queue may be another backend,
+  // hence no shared transaction).
+  virtual std::vector<AwaitingJob> sessions_awaiting_job() = 0;
   virtual std::vector<SessionRecord> list_sessions(Id clinic_id, Id visit_id) = 0;
   virtual std::optional<SessionRecord> get_session(Id clinic_id, Id session_id) = 0;
 

@@ -1,6 +1,9 @@
 #include "engine/features/scale_marker_detector.h"
 
 #include <algorithm>
+#include <cmath>
+#include <random>
+#include <vector>
 
 #include <Eigen/Dense>
 #include <opencv2/imgproc.hpp>
@@ -10,74 +13,78 @@
 namespace skinmap {
 namespace {
 
+using Corners = std::array<Eigen::Vector2d, 4>;
+
 struct DarkBlob {
-  double area = 0.0;
+  double area = 0.0;  // before erosion: (sqrt(eroded area) + 2 depth)^2
   Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
 };
 
-// Satellites around a candidate: dark blobs at a marker-like distance and size, in the
-// candidate's frame (unit square, centre (0.5, 0.5)). Counts the largest set that is
-// symmetric (each blob has one roughly opposite) - four for a whole marker.
-int count_satellites(const cv::Matx33d& H, double square_area, const std::vector<DarkBlob>& blobs,
-                     const ScaleMarkerOptions& options) {
-  const cv::Matx33d inverse = H.inv();
-  std::vector<Eigen::Vector2d> offsets;
-  for (const DarkBlob& blob : blobs) {
-    const double relative_area = blob.area / square_area;
-    if (relative_area < options.min_satellite_area || relative_area > options.max_satellite_area) continue;
-    const cv::Vec3d q = inverse * cv::Vec3d(blob.centroid.x(), blob.centroid.y(), 1.0);
-    const Eigen::Vector2d offset(q[0] / q[2] - 0.5, q[1] / q[2] - 0.5);
-    const double distance = offset.norm();
-    if (distance < options.min_satellite_distance || distance > options.max_satellite_distance) continue;
-    offsets.push_back(offset);
-  }
-  int symmetric = 0;
-  for (const Eigen::Vector2d& a : offsets) {
-    for (const Eigen::Vector2d& b : offsets) {
-      if ((a + b).norm() < 0.15 * a.norm()) {
-        ++symmetric;
-        break;
-      }
-    }
-  }
-  return symmetric;
+// A satellite is a filled quadrilateral at some erosion depth (eroding a square leaves
+// a square). A dot is not: the quadrilateral its outline simplifies to covers only
+// about 2/pi of it, and dots run together are no quadrilateral at all.
+bool quadrilateral_like(const std::vector<cv::Point>& contour, double area) {
+  if (area < 9.0) return true;  // too few pixels to tell
+  std::vector<cv::Point> hull, quad;
+  cv::convexHull(contour, hull);
+  cv::approxPolyDP(hull, quad, 0.06 * cv::arcLength(hull, true), true);
+  if (quad.size() != 4) return false;
+  const double quad_area = cv::contourArea(quad);
+  return area > 0.8 * quad_area && area < 1.25 * quad_area;
 }
 
 // Homography from the unit square's corners (0,0),(1,0),(1,1),(0,1) to `corners`.
-cv::Matx33d unit_square_homography(const std::array<Eigen::Vector2d, 4>& corners) {
+cv::Matx33d unit_square_homography(const Corners& corners) {
   const std::vector<cv::Point2f> unit = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
   std::vector<cv::Point2f> image;
   for (const auto& c : corners) image.emplace_back(static_cast<float>(c.x()), static_cast<float>(c.y()));
   return cv::Matx33d(cv::getPerspectiveTransform(unit, image));
 }
 
-cv::Point2d map(const cv::Matx33d& H, double u, double v) {
+Eigen::Vector2d map(const cv::Matx33d& H, double u, double v) {
   const cv::Vec3d q = H * cv::Vec3d(u, v, 1.0);
   return {q[0] / q[2], q[1] / q[2]};
 }
 
-double mean_in_polygon(const cv::Mat& grey, const std::vector<cv::Point>& polygon) {
-  const cv::Rect box = cv::boundingRect(polygon) & cv::Rect(0, 0, grey.cols, grey.rows);
-  if (box.area() == 0) return 255.0;
-  cv::Mat mask(box.size(), CV_8U, cv::Scalar(0));
-  std::vector<cv::Point> shifted;
-  for (const auto& p : polygon) shifted.emplace_back(p.x - box.x, p.y - box.y);
-  cv::fillConvexPoly(mask, shifted, cv::Scalar(255));
-  return cv::mean(grey(box), mask)[0];
+Eigen::Vector2d centre_of(const Corners& c) { return (c[0] + c[1] + c[2] + c[3]) / 4.0; }
+
+// Least-squares affine map from the unit square's corners to `corners`, as a 3x3: the
+// satellites lie beyond the square, where a homography through four corners would
+// extrapolate one corner's error (a gel lump over it) into a large offset, and the
+// perspective across one small marker is negligible.
+cv::Matx33d unit_square_affine(const Corners& corners) {
+  // Unit corners (0,0),(1,0),(1,1),(0,1): the normal equations have a closed form.
+  const Eigen::Vector2d centre = centre_of(corners);
+  const Eigen::Vector2d ex = 0.5 * ((corners[1] - corners[0]) + (corners[2] - corners[3]));
+  const Eigen::Vector2d ey = 0.5 * ((corners[3] - corners[0]) + (corners[2] - corners[1]));
+  const Eigen::Vector2d origin = centre - 0.5 * ex - 0.5 * ey;
+  return cv::Matx33d(ex.x(), ey.x(), origin.x(), ex.y(), ey.y(), origin.y(), 0.0, 0.0, 1.0);
 }
 
-std::vector<cv::Point> mapped_square(const cv::Matx33d& H, double cu, double cv_, double half) {
-  std::vector<cv::Point> polygon;
-  for (const auto& [du, dv] : {std::pair{-half, -half}, std::pair{half, -half}, std::pair{half, half}, std::pair{-half, half}}) {
-    const cv::Point2d p = map(H, cu + du, cv_ + dv);
-    polygon.emplace_back(cvRound(p.x), cvRound(p.y));
+double polygon_area(const Corners& c) {
+  double a = 0.0;
+  for (std::size_t i = 0; i < 4; ++i) {
+    const Eigen::Vector2d& p = c[i];
+    const Eigen::Vector2d& q = c[(i + 1) % 4];
+    a += p.x() * q.y() - q.x() * p.y();
   }
-  return polygon;
+  return std::abs(a) / 2.0;
+}
+
+// Shortest and longest side.
+std::pair<double, double> side_range(const Corners& c) {
+  double shortest = 1e18, longest = 0.0;
+  for (std::size_t i = 0; i < 4; ++i) {
+    const double side = (c[i] - c[(i + 1) % 4]).norm();
+    shortest = std::min(shortest, side);
+    longest = std::max(longest, side);
+  }
+  return {shortest, longest};
 }
 
 // Orders four corners clockwise (image y down) from the one nearest the top-left.
-std::array<Eigen::Vector2d, 4> order_corners(std::array<Eigen::Vector2d, 4> c) {
-  const Eigen::Vector2d centre = (c[0] + c[1] + c[2] + c[3]) / 4.0;
+Corners order_corners(Corners c) {
+  const Eigen::Vector2d centre = centre_of(c);
   std::sort(c.begin(), c.end(), [&](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
     return std::atan2(a.y() - centre.y(), a.x() - centre.x()) < std::atan2(b.y() - centre.y(), b.x() - centre.x());
   });
@@ -88,70 +95,368 @@ std::array<Eigen::Vector2d, 4> order_corners(std::array<Eigen::Vector2d, 4> c) {
   return c;
 }
 
-// Sub-pixel corners: the outline at the half-way grey level, a line fitted to each
-// side's points (away from the rounded corners), neighbouring lines intersected.
-std::optional<std::array<Eigen::Vector2d, 4>> refine_corners(const cv::Mat& grey,
-                                                            const std::array<Eigen::Vector2d, 4>& rough,
-                                                            double threshold) {
-  double side = 0.0;
-  for (int i = 0; i < 4; ++i) side = std::max(side, (rough[i] - rough[(i + 1) % 4]).norm());
-  const int margin = static_cast<int>(side * 0.5) + 4;
-  cv::Rect box(cvFloor(std::min({rough[0].x(), rough[1].x(), rough[2].x(), rough[3].x()})) - margin,
-               cvFloor(std::min({rough[0].y(), rough[1].y(), rough[2].y(), rough[3].y()})) - margin, 0, 0);
-  box.width = static_cast<int>(side * 1.5) + 2 * margin;
-  box.height = box.width;
-  box &= cv::Rect(0, 0, grey.cols, grey.rows);
-  // Upsampling by 4 before thresholding gives the contour sub-pixel resolution.
-  constexpr double kScale = 4.0;
-  cv::Mat roi, dark;
-  cv::resize(grey(box), roi, cv::Size(), kScale, kScale, cv::INTER_LINEAR);
-  cv::threshold(roi, dark, threshold, 255, cv::THRESH_BINARY_INV);
-  std::vector<std::vector<cv::Point>> contours;
-  cv::findContours(dark, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
-  const Eigen::Vector2d centre = (rough[0] + rough[1] + rough[2] + rough[3]) / 4.0;
-  const cv::Point2f centre_roi(static_cast<float>((centre.x() - box.x + 0.5) * kScale - 0.5),
-                               static_cast<float>((centre.y() - box.y + 0.5) * kScale - 0.5));
-  const std::vector<cv::Point>* outline = nullptr;
-  for (const auto& c : contours) {
-    if (cv::pointPolygonTest(c, centre_roi, false) > 0) outline = &c;
+// Line a x + b y + c = 0 through two points, (a, b) of unit length.
+Eigen::Vector3d line_through(const Eigen::Vector2d& p, const Eigen::Vector2d& q) {
+  const Eigen::Vector2d d = (q - p).normalized();
+  const Eigen::Vector2d n(-d.y(), d.x());
+  return {n.x(), n.y(), -n.dot(p)};
+}
+
+std::optional<Eigen::Vector2d> intersect(const Eigen::Vector3d& l, const Eigen::Vector3d& m) {
+  const Eigen::Vector3d x = l.cross(m);
+  if (std::abs(x.z()) < 1e-9) return std::nullopt;
+  return x.hnormalized();
+}
+
+// The quadrilateral with every side moved outwards by `distance`.
+std::optional<Corners> grow(const Corners& c, double distance) {
+  if (distance <= 0.0) return c;
+  const Eigen::Vector2d centre = centre_of(c);
+  std::array<Eigen::Vector3d, 4> lines;
+  for (std::size_t i = 0; i < 4; ++i) {
+    Eigen::Vector3d l = line_through(c[i], c[(i + 1) % 4]);
+    if (l.head<2>().dot(centre) + l.z() > 0.0) l = -l;  // centre on the negative side
+    l.z() -= distance;
+    lines[i] = l;
   }
-  if (outline == nullptr) return std::nullopt;
-  std::array<std::vector<cv::Point2f>, 4> side_points;
-  for (const cv::Point& p : *outline) {
-    // Back to image pixels, then to the nearest side of the rough square.
-    const Eigen::Vector2d q((p.x + 0.5) / kScale - 0.5 + box.x, (p.y + 0.5) / kScale - 0.5 + box.y);
+  Corners out;
+  for (std::size_t i = 0; i < 4; ++i) {
+    const auto x = intersect(lines[(i + 3) % 4], lines[i]);
+    if (!x) return std::nullopt;
+    out[i] = *x;
+  }
+  return out;
+}
+
+// Bilinear sample of a float image; NaN outside.
+double sample(const cv::Mat& image, const Eigen::Vector2d& p) {
+  const double x = p.x(), y = p.y();
+  if (!(x >= 0.0 && y >= 0.0 && x < image.cols - 1.0 && y < image.rows - 1.0)) return std::nan("");
+  const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
+  const double fx = x - x0, fy = y - y0;
+  const float* r0 = image.ptr<float>(y0) + x0;
+  const float* r1 = image.ptr<float>(y0 + 1) + x0;
+  return (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
+}
+
+// Mean of `image` over the part of the square (in the unit frame of H) [lo, hi]^2, by
+// a regular grid of samples.
+double mean_over(const cv::Mat& image, const cv::Matx33d& H, double lo, double hi, int n,
+                 double* dark_fraction = nullptr, double threshold = 0.0) {
+  double sum = 0.0;
+  int count = 0, dark = 0;
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) {
+      const double v = sample(image, map(H, lo + (hi - lo) * (i + 0.5) / n, lo + (hi - lo) * (j + 0.5) / n));
+      if (std::isnan(v)) continue;
+      sum += v;
+      ++count;
+      if (v < threshold) ++dark;
+    }
+  }
+  if (dark_fraction != nullptr) *dark_fraction = count > 0 ? static_cast<double>(dark) / count : 0.0;
+  return count > 0 ? sum / count : std::nan("");
+}
+
+struct SideFit {
+  Eigen::Vector3d line = Eigen::Vector3d::Zero();
+  double support = 0.0;  // inliers over points sampled
+  double rms = 0.0;
+};
+
+// Total least squares line through `points[k]` for the selected k.
+Eigen::Vector3d fit_line(const std::vector<Eigen::Vector2d>& points, const std::vector<int>& selected) {
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+  for (int k : selected) mean += points[static_cast<std::size_t>(k)];
+  mean /= static_cast<double>(selected.size());
+  Eigen::Matrix2d scatter = Eigen::Matrix2d::Zero();
+  for (int k : selected) {
+    const Eigen::Vector2d d = points[static_cast<std::size_t>(k)] - mean;
+    scatter += d * d.transpose();
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> solver(scatter);
+  const Eigen::Vector2d normal = solver.eigenvectors().col(0);
+  return {normal.x(), normal.y(), -normal.dot(mean)};
+}
+
+// One side of a candidate, from corner a to corner b with `outward` its normal away
+// from the square: at points along it, the first dark-to-light step across it going
+// out from `window` px inside (a quarter of the way up from ink to skin: below the grey
+// of skin furrows along the side, whose outer edge would otherwise be taken), located to sub-pixel by a parabola through the
+// derivative peak,
+// kept when the ink side is darker and the skin side lighter than `mid` by `min_step`
+// overall (a dot or hair touching the side leaves no such step). RANSAC along the side
+// then finds the line most points agree on; glints and refraction lumps are outliers.
+SideFit fit_side(const cv::Mat& smooth, const Eigen::Vector2d& a, const Eigen::Vector2d& b,
+                 const Eigen::Vector2d& outward, double window, double ink_level, double skin_level) {
+  SideFit fit;
+  const double mid = 0.5 * (ink_level + skin_level), min_step = 0.35 * (skin_level - ink_level);
+
+  const double length = (b - a).norm();
+  const int n = std::clamp(static_cast<int>(length / 1.5), 8, 64);
+  constexpr double kStep = 0.5;
+  const int half = static_cast<int>(std::ceil(window / kStep));
+  std::vector<double> profile(static_cast<std::size_t>(2 * half + 1));
+  std::vector<Eigen::Vector2d> points;
+  for (int j = 0; j < n; ++j) {
+    const Eigen::Vector2d p0 = a + (b - a) * (0.12 + 0.76 * j / (n - 1.0));
+    bool inside = true;
+    for (int k = -half; k <= half; ++k) {
+      const double v = sample(smooth, p0 + (k * kStep) * outward);
+      if (std::isnan(v)) inside = false;
+      profile[static_cast<std::size_t>(k + half)] = v;
+    }
+    // Relative to the ink where the profile starts: light scattered in the gel and
+    // vignetting lift the ink's grey near some sides.
+    if (!inside || profile[0] >= mid) continue;
+    const double first_step = profile[0] + 0.25 * (skin_level - profile[0]);
+    // The ink's edge is its first step up to skin going out from inside: a skin line or
+    // dot lying along the side, further out, can have the stronger step.
+    int crossing = 1;
+    while (crossing < static_cast<int>(profile.size()) && profile[static_cast<std::size_t>(crossing)] < first_step) ++crossing;
+    if (crossing >= static_cast<int>(profile.size())) continue;
     int best = -1;
-    double best_distance = 1e9;
-    for (int s = 0; s < 4; ++s) {
-      const Eigen::Vector2d a = rough[s], b = rough[(s + 1) % 4];
-      const double t = (q - a).dot(b - a) / (b - a).squaredNorm();
-      if (t < 0.15 || t > 0.85) continue;  // corners are rounded by blur
-      const double distance = std::abs((b - a).x() * (q - a).y() - (b - a).y() * (q - a).x()) / (b - a).norm();
-      if (distance < best_distance) {
-        best_distance = distance;
-        best = s;
+    double best_slope = 0.0;
+    const int reach = static_cast<int>(2.0 / kStep);
+    for (int k = std::max(1, crossing - reach); k <= std::min(crossing + reach, static_cast<int>(profile.size()) - 2); ++k) {
+      const double slope = profile[static_cast<std::size_t>(k + 1)] - profile[static_cast<std::size_t>(k - 1)];
+      if (slope > best_slope) {
+        best_slope = slope;
+        best = k;
       }
     }
-    if (best >= 0 && best_distance < 0.15 * side) side_points[static_cast<std::size_t>(best)].emplace_back(
-        static_cast<float>(q.x()), static_cast<float>(q.y()));
+    if (best < 2 || best + 2 >= static_cast<int>(profile.size())) continue;
+    auto slope_at = [&](int k) {
+      return profile[static_cast<std::size_t>(k + 1)] - profile[static_cast<std::size_t>(k - 1)];
+    };
+    const double s0 = slope_at(best - 1), s1 = slope_at(best), s2 = slope_at(best + 1);
+    const double curvature = s0 - 2.0 * s1 + s2;
+    const double offset = curvature < 0.0 ? std::clamp(0.5 * (s0 - s2) / curvature, -0.5, 0.5) : 0.0;
+    const double edge = ((best - half) + offset) * kStep;
+    const double ink = sample(smooth, p0 + (edge - 2.5) * outward);
+    const double skin = sample(smooth, p0 + (edge + 2.5) * outward);
+    if (std::isnan(ink) || std::isnan(skin) || skin - ink < min_step || ink > mid || skin < mid) continue;
+    points.push_back(p0 + edge * outward);
   }
-  std::array<Eigen::Vector3d, 4> lines;
-  for (int s = 0; s < 4; ++s) {
-    if (side_points[static_cast<std::size_t>(s)].size() < 5) return std::nullopt;
-    cv::Vec4f line;
-    cv::fitLine(side_points[static_cast<std::size_t>(s)], line, cv::DIST_HUBER, 0, 0.01, 0.01);
-    const Eigen::Vector3d p(line[2], line[3], 1.0), d(line[0], line[1], 0.0);
-    lines[static_cast<std::size_t>(s)] = p.cross(p + d);
+  if (points.size() < 4) return fit;
+  constexpr double kInlierPx = 0.8;
+  std::mt19937 random(12345u);
+  std::uniform_int_distribution<int> pick(0, static_cast<int>(points.size()) - 1);
+  std::vector<int> best_inliers;
+  for (int iteration = 0; iteration < 48; ++iteration) {
+    const int i = pick(random), j = pick(random);
+    if ((points[static_cast<std::size_t>(i)] - points[static_cast<std::size_t>(j)]).norm() < 0.25 * length) continue;
+    const Eigen::Vector3d l = line_through(points[static_cast<std::size_t>(i)], points[static_cast<std::size_t>(j)]);
+    std::vector<int> inliers;
+    for (int k = 0; k < static_cast<int>(points.size()); ++k) {
+      if (std::abs(l.head<2>().dot(points[static_cast<std::size_t>(k)]) + l.z()) < kInlierPx) inliers.push_back(k);
+    }
+    if (inliers.size() > best_inliers.size()) best_inliers = std::move(inliers);
   }
-  std::array<Eigen::Vector2d, 4> refined;
-  for (int s = 0; s < 4; ++s) {
-    // Corner s lies between side s-1 and side s.
-    const Eigen::Vector3d x = lines[static_cast<std::size_t>((s + 3) % 4)].cross(lines[static_cast<std::size_t>(s)]);
-    if (std::abs(x.z()) < 1e-12) return std::nullopt;
-    refined[static_cast<std::size_t>(s)] = x.hnormalized();
-    if ((refined[static_cast<std::size_t>(s)] - rough[static_cast<std::size_t>(s)]).norm() > 0.2 * side) return std::nullopt;
+  if (best_inliers.size() < 4) return fit;
+  // Refit on the consensus, then once more on the points the refit line keeps.
+  for (int round = 0; round < 2; ++round) {
+    fit.line = fit_line(points, best_inliers);
+    std::vector<int> kept;
+    for (int k = 0; k < static_cast<int>(points.size()); ++k) {
+      if (std::abs(fit.line.head<2>().dot(points[static_cast<std::size_t>(k)]) + fit.line.z()) < kInlierPx) kept.push_back(k);
+    }
+    if (kept.size() < 4) break;
+    best_inliers = std::move(kept);
   }
-  return refined;
+  double sum = 0.0;
+  for (int k : best_inliers) {
+    const double r = fit.line.head<2>().dot(points[static_cast<std::size_t>(k)]) + fit.line.z();
+    sum += r * r;
+  }
+  fit.rms = std::sqrt(sum / static_cast<double>(best_inliers.size()));
+  fit.support = static_cast<double>(best_inliers.size()) / n;
+  return fit;
+}
+
+struct Refined {
+  Corners corners;
+  double support = 0.0, min_support = 0.0, rms = 0.0;
+  double ink = 0.0, skin = 0.0, ink_fill = 0.0;
+};
+
+// Ink level inside a candidate, skin level just outside (the upper quartile around the
+// square: touching ink covers less than three quarters of its border); nothing when
+// they are not clearly apart.
+std::optional<std::pair<double, double>> ink_and_skin(const cv::Mat& smooth, const Corners& rough) {
+  const cv::Matx33d H = unit_square_homography(rough);
+  const double ink = mean_over(smooth, H, 0.2, 0.8, 8);
+  std::vector<double> outside;
+  for (int i = 0; i < 32; ++i) {
+    const double t = (i % 8 + 0.5) / 8.0;
+    const int side = i / 8;
+    const double u = side == 0 ? t : side == 1 ? 1.0 : side == 2 ? 1.0 - t : 0.0;
+    const double v = side == 0 ? 0.0 : side == 1 ? t : side == 2 ? 1.0 : 1.0 - t;
+    const double value = sample(smooth, map(H, 0.5 + (u - 0.5) * 1.4, 0.5 + (v - 0.5) * 1.4));
+    if (!std::isnan(value)) outside.push_back(value);
+  }
+  if (outside.size() < 16 || std::isnan(ink)) return std::nullopt;
+  std::nth_element(outside.begin(), outside.begin() + static_cast<long>(outside.size() * 3 / 4), outside.end());
+  const double skin = outside[outside.size() * 3 / 4];
+  if (!(skin - ink > 15.0)) return std::nullopt;
+  return std::pair{ink, skin};
+}
+
+// Sub-pixel corners of a candidate from its four fitted sides: a wide search around
+// the rough outline, then a narrow one around the first fit.
+std::optional<Refined> refine(const cv::Mat& smooth, const Corners& rough, const ScaleMarkerOptions& options) {
+  const double longest = side_range(rough).second;
+  const auto level = ink_and_skin(smooth, rough);
+  if (!level) return std::nullopt;
+  const auto [ink, skin] = *level;
+  const double mid = 0.5 * (ink + skin);
+  Corners current = rough;
+  Refined result;
+  for (int pass = 0; pass < 2; ++pass) {
+    const double window = pass == 0 ? std::max(3.0, 0.15 * longest) : 2.5;
+    const Eigen::Vector2d centre = centre_of(current);
+    std::array<Eigen::Vector3d, 4> lines;
+    double support = 0.0, min_support = 1.0, rms = 0.0;
+    for (std::size_t s = 0; s < 4; ++s) {
+      const Eigen::Vector2d& a = current[s];
+      const Eigen::Vector2d& b = current[(s + 1) % 4];
+      Eigen::Vector2d outward = Eigen::Vector2d(-(b - a).y(), (b - a).x()).normalized();
+      if (outward.dot(0.5 * (a + b) - centre) < 0.0) outward = -outward;
+      const SideFit fit = fit_side(smooth, a, b, outward, window, ink, skin);
+      if (fit.support < options.min_side_support) return std::nullopt;
+      lines[s] = fit.line;
+      support += fit.support / 4.0;
+      min_support = std::min(min_support, fit.support);
+      rms += fit.rms * fit.rms / 4.0;
+    }
+    Corners next;
+    for (std::size_t s = 0; s < 4; ++s) {
+      const auto x = intersect(lines[(s + 3) % 4], lines[s]);
+      if (!x || (*x - rough[s]).norm() > 0.3 * longest) return std::nullopt;
+      next[s] = *x;
+    }
+    current = next;
+    result.support = support;
+    result.min_support = min_support;
+    result.rms = std::sqrt(rms);
+  }
+  const auto [refined_shortest, refined_longest] = side_range(current);
+  if (refined_shortest < options.min_side_px || refined_longest > 1.6 * refined_shortest) return std::nullopt;
+  result.corners = current;
+  result.ink = ink;
+  result.skin = skin;
+  mean_over(smooth, unit_square_homography(current), 0.1, 0.9, 10, &result.ink_fill, mid);
+  return result;
+}
+
+// Satellites around a square: dark blobs at a marker-like distance and size, in the
+// square's frame (unit square, centre (0.5, 0.5)), on its diagonals or on its axes.
+// Counts, for the better of the two layouts, the blobs that have one roughly opposite
+// and agree in distance and size - four for a whole marker. The same blob seen at several
+// erosion depths counts once.
+int count_satellites(const cv::Matx33d& H, double square_area, double side, const std::vector<DarkBlob>& blobs,
+                     const ScaleMarkerOptions& options) {
+  const cv::Matx33d inverse = H.inv();
+  const Eigen::Vector2d centre = map(H, 0.5, 0.5);
+  const double reach = (options.max_satellite_distance * 1.5 + 1.0) * side;
+  struct Satellite {
+    Eigen::Vector2d offset;
+    double area;
+  };
+  std::vector<Satellite> found;
+  // `blobs` is sorted by x.
+  const auto first = std::lower_bound(blobs.begin(), blobs.end(), centre.x() - reach,
+                                      [](const DarkBlob& b, double x) { return b.centroid.x() < x; });
+  for (auto it = first; it != blobs.end() && it->centroid.x() <= centre.x() + reach; ++it) {
+    const DarkBlob& blob = *it;
+    if ((blob.centroid - centre).squaredNorm() > reach * reach) continue;
+    const double relative_area = blob.area / square_area;
+    if (relative_area < options.min_satellite_area || relative_area > options.max_satellite_area) continue;
+    const Eigen::Vector2d offset = map(inverse, blob.centroid.x(), blob.centroid.y()) - Eigen::Vector2d(0.5, 0.5);
+    const double distance = offset.norm();
+    if (distance < options.min_satellite_distance || distance > options.max_satellite_distance) continue;
+    // The same blob at several depths: the shallowest (largest) estimate of its size.
+    const auto seen = std::find_if(found.begin(), found.end(),
+                                   [&](const Satellite& s) { return (s.offset - offset).norm() < 0.15 * distance; });
+    if (seen == found.end()) {
+      found.push_back({offset, relative_area});
+    } else {
+      seen->area = std::max(seen->area, relative_area);
+    }
+  }
+  int best = 0;
+  for (const double phase : {0.0, M_PI / 4.0}) {  // axes, diagonals
+    std::vector<Satellite> layout;
+    for (const Satellite& s : found) {
+      const double off = std::remainder(std::atan2(s.offset.y(), s.offset.x()) - phase, M_PI / 2.0);
+      if (std::abs(off) < 0.2) layout.push_back(s);
+    }
+    std::vector<Satellite> symmetric;
+    for (const Satellite& a : layout) {
+      if (std::any_of(layout.begin(), layout.end(), [&](const Satellite& b) {
+            return (a.offset + b.offset).norm() < 0.25 * a.offset.norm();
+          })) {
+        symmetric.push_back(a);
+      }
+    }
+    // One print: every satellite at about the same distance and of about the same size
+    // (random dots near a dot cluster are not).
+    for (const Satellite& reference : symmetric) {
+      const int alike = static_cast<int>(std::count_if(symmetric.begin(), symmetric.end(), [&](const Satellite& s) {
+        const double ratio = s.offset.norm() / reference.offset.norm();
+        return ratio > 0.85 && ratio < 1.18 && s.area < 3.0 * reference.area && reference.area < 3.0 * s.area;
+      }));
+      best = std::max(best, std::min(alike, 4));
+    }
+  }
+  return best;
+}
+
+// Satellites by their darkness where a layout puts them, for prints whose satellites
+// the ink mask runs into skin furrows (dark skin) or glints cut: for each layout
+// (diagonals, axes) and centre distance, the satellites whose middle is ink-dark and
+// darker than a ring around it by a third of the ink/skin contrast. The best count.
+int satellites_by_darkness(const cv::Mat& smooth, const cv::Matx33d& A, double ink, double skin,
+                           const ScaleMarkerOptions& options) {
+  const double contrast = skin - ink;
+  auto mean_at = [&](double u, double v, double half) {
+    double sum = 0.0;
+    int n = 0;
+    for (int i = -1; i <= 1; ++i) {
+      for (int j = -1; j <= 1; ++j) {
+        const double value = sample(smooth, map(A, u + i * half, v + j * half));
+        if (std::isnan(value)) return std::nan("");
+        if (i == 0 && j == 0 && half > 0.2) continue;  // ring: the 8 around only
+        sum += value;
+        ++n;
+      }
+    }
+    return sum / n;
+  };
+  int best = 0;
+  for (const double phase : {0.0, M_PI / 4.0}) {
+    for (double d = options.min_satellite_distance; d <= options.max_satellite_distance; d += 0.04) {
+      int dark = 0;
+      for (int k = 0; k < 4; ++k) {
+        const double angle = phase + k * M_PI / 2.0;
+        const double u = 0.5 + d * std::cos(angle), v = 0.5 + d * std::sin(angle);
+        const double inner = mean_at(u, v, 0.06), ring = mean_at(u, v, 0.38);
+        if (!std::isnan(inner) && !std::isnan(ring) && inner < ink + 0.4 * contrast && ring - inner > contrast / 3.0) ++dark;
+      }
+      best = std::max(best, dark);
+    }
+  }
+  return best;
+}
+
+// Erosion depths tried (px): none, then doubling from 2 px up to a quarter of
+// the largest square, and no deeper than the ink's deepest point.
+std::vector<float> erosion_depths(const ScaleMarkerOptions& options, double deepest) {
+  std::vector<float> depths = {0.0f};
+  for (double t = 2.0; t <= std::min(0.25 * options.max_side_px, 0.8 * deepest); t *= 2.0) {
+    depths.push_back(static_cast<float>(t));
+  }
+  return depths;
 }
 
 }  // namespace
@@ -163,6 +468,7 @@ std::string ScaleMarkerOptions::check() const {
     return "need 0.5 < min_satellite_distance < max_satellite_distance";
   if (!(min_side_px >= 6.0 && max_side_px > min_side_px)) return "need 6 <= min_side_px < max_side_px";
   if (min_satellites < 0 || min_satellites > 4) return "min_satellites must be in [0, 4]";
+  if (!(min_side_support > 0.0 && min_side_support <= 1.0)) return "min_side_support must be in (0, 1]";
   if (!(min_confidence >= 0.0 && min_confidence <= 1.0)) return "min_confidence must be in [0, 1]";
   return {};
 }
@@ -177,57 +483,103 @@ std::optional<ScaleMarkerDetection> detect_scale_marker(const cv::Mat& grey, con
   cv::Mat dark;
   const int block = std::max(31, static_cast<int>(options.max_side_px) | 1);
   cv::adaptiveThreshold(grey, dark, 255, cv::ADAPTIVE_THRESH_MEAN_C, cv::THRESH_BINARY_INV, block, 25);
-  std::vector<std::vector<cv::Point>> contours;
-  cv::findContours(dark, contours, cv::RETR_LIST, cv::CHAIN_APPROX_SIMPLE);
+  cv::Mat depth;
+  cv::distanceTransform(dark, depth, cv::DIST_L2, cv::DIST_MASK_3);
+  double deepest = 0.0;
+  cv::minMaxLoc(depth, nullptr, &deepest);
+
   std::vector<DarkBlob> blobs;
-  for (const auto& contour : contours) {
-    const cv::Moments m = cv::moments(contour);
-    if (m.m00 > 4.0) blobs.push_back({m.m00, Eigen::Vector2d(m.m10 / m.m00, m.m01 / m.m00)});
-  }
-  std::optional<ScaleMarkerDetection> best;
-  for (const auto& contour : contours) {
-    const double area = cv::contourArea(contour);
-    if (area < options.min_side_px * options.min_side_px * 0.5 || area > options.max_side_px * options.max_side_px) continue;
-    std::vector<cv::Point> hull, quad;
-    cv::convexHull(contour, hull);
-    cv::approxPolyDP(hull, quad, 0.06 * cv::arcLength(hull, true), true);
-    if (quad.size() != 4 || !cv::isContourConvex(quad)) continue;
-    // Squareness: a square seen at moderate tilt has sides within a factor 1.6 and a
-    // filled outline.
-    std::array<Eigen::Vector2d, 4> rough;
-    for (int i = 0; i < 4; ++i) rough[static_cast<std::size_t>(i)] = Eigen::Vector2d(quad[static_cast<std::size_t>(i)].x, quad[static_cast<std::size_t>(i)].y);
-    double shortest = 1e9, longest = 0.0;
-    for (int i = 0; i < 4; ++i) {
-      const double side = (rough[static_cast<std::size_t>(i)] - rough[static_cast<std::size_t>((i + 1) % 4)]).norm();
-      shortest = std::min(shortest, side);
-      longest = std::max(longest, side);
+  std::vector<std::pair<Corners, float>> candidates;
+  cv::Mat mask;
+  for (const float t : erosion_depths(options, deepest)) {
+    if (t == 0.0f) {
+      mask = dark;
+    } else {
+      cv::compare(depth, t, mask, cv::CMP_GT);
     }
-    if (shortest < options.min_side_px || longest > options.max_side_px || longest > 1.6 * shortest) continue;
-    const double fill = area / cv::contourArea(quad);
-    if (fill < 0.85) continue;
-    const cv::Matx33d H = unit_square_homography(rough);
-    // Ink and surrounding skin levels: inside the square, and a ring around it halfway
-    // to the satellites.
-    const double ink = mean_in_polygon(grey, mapped_square(H, 0.5, 0.5, 0.35));
-    const double ring = mean_in_polygon(grey, mapped_square(H, 0.5, 0.5, 0.75));
-    const double skin = (ring * 1.5 * 1.5 - ink * 1.0 * 1.0) / (1.5 * 1.5 - 1.0);  // ring area minus the square
-    if (!(skin - ink > 20.0)) continue;
-    const int satellites = count_satellites(H, cv::contourArea(quad), blobs, options);
-    if (satellites < options.min_satellites) continue;
-    const double contrast = std::clamp((skin - ink) / 80.0, 0.0, 1.0);
-    const double squareness = shortest / longest;
-    const double confidence = (satellites / 4.0) * (0.5 + 0.5 * contrast) * (0.5 + 0.5 * squareness);
-    if (confidence < options.min_confidence || (best && best->confidence >= confidence)) continue;
-    const auto refined = refine_corners(grey, order_corners(rough), 0.5 * (ink + skin));
+    std::vector<std::vector<cv::Point>> contours;
+    std::vector<cv::Vec4i> hierarchy;
+    cv::findContours(mask, contours, hierarchy, cv::RETR_CCOMP, cv::CHAIN_APPROX_SIMPLE);
+    for (std::size_t c = 0; c < contours.size(); ++c) {
+      if (hierarchy[c][3] >= 0) continue;  // a hole's outline
+      const cv::Moments m = cv::moments(contours[c]);
+      if (m.m00 < 2.0) continue;
+      const double grown_side = std::sqrt(m.m00) + 2.0 * t;
+      if (quadrilateral_like(contours[c], m.m00)) {
+        blobs.push_back({grown_side * grown_side, Eigen::Vector2d(m.m10 / m.m00, m.m01 / m.m00)});
+      }
+      if (grown_side < 0.8 * options.min_side_px || grown_side > 1.2 * options.max_side_px || m.m00 < 16.0) continue;
+      std::vector<cv::Point> hull, quad;
+      cv::convexHull(contours[c], hull);
+      cv::approxPolyDP(hull, quad, 0.06 * cv::arcLength(hull, true), true);
+      if (quad.size() != 4 || !cv::isContourConvex(quad)) continue;
+      if (m.m00 < 0.8 * cv::contourArea(quad)) continue;  // not a filled quadrilateral
+      Corners eroded;
+      for (std::size_t i = 0; i < 4; ++i) eroded[i] = Eigen::Vector2d(quad[i].x, quad[i].y);
+      const auto rough = grow(eroded, t);
+      if (!rough) continue;
+      const auto [shortest, longest] = side_range(*rough);
+      if (shortest < options.min_side_px || longest > options.max_side_px || longest > 1.6 * shortest) continue;
+      candidates.emplace_back(*rough, t);
+    }
+  }
+
+  std::sort(blobs.begin(), blobs.end(), [](const DarkBlob& a, const DarkBlob& b) { return a.centroid.x() < b.centroid.x(); });
+  cv::Mat smooth;
+  std::optional<ScaleMarkerDetection> best;
+  std::vector<Eigen::Vector2d> verified;
+  for (const auto& [rough, t] : candidates) {
+    const double rough_side = std::sqrt(polygon_area(rough));
+    // The same square found at several depths is verified once.
+    const Eigen::Vector2d rough_centre = centre_of(rough);
+    if (std::any_of(verified.begin(), verified.end(),
+                    [&](const Eigen::Vector2d& v) { return (v - rough_centre).norm() < 0.1 * rough_side; })) {
+      continue;
+    }
+    // Satellites first (cheap): most dark quadrilaterals on skin have none. Where the
+    // ink mask loses them (dark skin, glints), their darkness at a layout's places.
+    const int rough_sat = count_satellites(unit_square_affine(rough), polygon_area(rough), rough_side, blobs, options);
+    if (smooth.empty()) {
+      grey.convertTo(smooth, CV_32F);
+      cv::GaussianBlur(smooth, smooth, cv::Size(0, 0), 1.0);
+    }
+    if (rough_sat < options.min_satellites) {
+      const auto level = ink_and_skin(smooth, rough);
+      if (!level || satellites_by_darkness(smooth, unit_square_affine(rough), level->first, level->second, options) < 4) {
+        continue;
+      }
+    }
+    const auto refined = refine(smooth, rough, options);
     if (!refined) continue;
+    verified.push_back(rough_centre);
+    if (refined->ink_fill < 0.6) continue;  // glints and reflections cover the rest
+    const double area = polygon_area(refined->corners);
+    // A satellite of a marker whose main square was missed looks like a marker itself,
+    // with dots or the other satellites around it: the main square gives it away.
+    const Eigen::Vector2d centre = centre_of(refined->corners);
+    if (std::any_of(blobs.begin(), blobs.end(), [&](const DarkBlob& b) {
+          // The main square is about 9 satellites large, its centre 4.2 satellite sides off.
+          return b.area > 4.0 * area && b.area < 16.0 * area && (b.centroid - centre).squaredNorm() < 25.0 * area;
+        })) {
+      continue;
+    }
+    const cv::Matx33d affine = unit_square_affine(refined->corners);
+    int satellites = count_satellites(affine, area, std::sqrt(area), blobs, options);
+    if (satellites < 4 && satellites_by_darkness(smooth, affine, refined->ink, refined->skin, options) == 4) satellites = 4;
+    if (satellites < options.min_satellites) continue;
+    const auto [shortest, longest] = side_range(refined->corners);
+    const double contrast = std::clamp((refined->skin - refined->ink) / 60.0, 0.0, 1.0);
+    const double confidence = (satellites / 4.0) * (0.4 + 0.6 * refined->support) * (0.6 + 0.4 * contrast) *
+                              (0.6 + 0.4 * shortest / longest);
+    if (confidence < options.min_confidence || (best && best->confidence >= confidence)) continue;
     ScaleMarkerDetection detection;
-    detection.corners = order_corners(*refined);
-    detection.centre = (detection.corners[0] + detection.corners[1] + detection.corners[2] + detection.corners[3]) / 4.0;
+    detection.corners = order_corners(refined->corners);
+    detection.centre = centre_of(detection.corners);
     detection.satellites_found = satellites;
-    detection.side_px = 0.25 * ((detection.corners[0] - detection.corners[1]).norm() +
-                                (detection.corners[1] - detection.corners[2]).norm() +
-                                (detection.corners[2] - detection.corners[3]).norm() +
-                                (detection.corners[3] - detection.corners[0]).norm());
+    detection.side_px = 0.0;
+    for (std::size_t i = 0; i < 4; ++i) detection.side_px += 0.25 * (detection.corners[i] - detection.corners[(i + 1) % 4]).norm();
+    detection.edge_support = refined->support;
+    detection.edge_rms_px = refined->rms;
     detection.confidence = confidence;
     best = detection;
   }

@@ -1,12 +1,19 @@
 // Automatic detection of the scale marker (thesis 2.2.5, marked by hand there): a black
 // square of known side with four smaller squares around it, stuck on the skin.
 //
-// Candidates are dark convex quadrilaterals; each is verified by small dark squares
-// around it, found in the candidate's own frame (through its homography) in a
-// symmetric layout: on its axes or on its diagonals, so sticker prints of either kind
-// work. Plain skin, hairs and moles are not taken for it.
-// Corners are refined to sub-pixel accuracy by fitting a line to each side's edge at
-// the half-way grey level between ink and skin, and intersecting neighbouring sides.
+// Candidates are dark convex quadrilaterals in the adaptive-threshold ink mask and in
+// its erosions at several depths (from the distance transform): erosion cuts the ink
+// off dots, skin lines and hairs that touch the square, which a contour alone would
+// merge with it, and the eroded square, grown back by the depth, is the candidate.
+// Each candidate is then verified on the grey image itself, not on any mask: every side
+// is fitted as a line to sub-pixel gradient edge points found across it, with RANSAC
+// along the side, so glints, gel lumps and touching blobs that bend part of an edge are
+// outliers rather than a bent corner; the corners are the intersections of the lines.
+// Satellites are dark quadrilateral blobs (at any erosion depth; dots are not) in the
+// refined square's own (affine) frame in a symmetric layout on its axes or diagonals,
+// so sticker prints of either kind work; where the mask loses them (dark skin, glints)
+// all four must be dark, and darker than around them, at one layout's places. A square
+// with a much larger dark quadrilateral next to it is a satellite, not the marker.
 #pragma once
 
 #include <array>
@@ -30,6 +37,9 @@ struct ScaleMarkerOptions {
   double max_side_px = 400.0;
   // Satellites that must be found (of 4): allows one hidden by a hair or a glint.
   int min_satellites = 3;
+  // Fraction of points along each side that must lie on its fitted edge line: a side
+  // half covered by touching ink or a glint still locates the corner.
+  double min_side_support = 0.45;
   // Reported confidence below this is no detection.
   double min_confidence = 0.5;
 
@@ -44,7 +54,11 @@ struct ScaleMarkerDetection {
   Eigen::Vector2d centre = Eigen::Vector2d::Zero();
   int satellites_found = 0;
   double side_px = 0.0;
-  // 0..1: satellites found, ink/skin contrast and how square the outline is.
+  // Mean fraction of each side's edge points on its fitted line, and their RMS
+  // distance from it (px).
+  double edge_support = 0.0;
+  double edge_rms_px = 0.0;
+  // 0..1: satellites found, edge support, ink/skin contrast and how square it is.
   double confidence = 0.0;
 };
 

@@ -3,6 +3,7 @@
 #include <chrono>
 
 #include "engine/core/error.h"
+#include "engine/fusion/pose_fusion.h"
 #include "engine/io/poses_file.h"
 #include "engine/pipelines/slam_report.h"
 #include "engine/slam/skin_map_file.h"
@@ -73,8 +74,16 @@ MethodOutput run_slam(SessionBundle& bundle, const SessionReconstructionOptions&
   slam_options.marker_size_mm = session.marker ? session.marker->size_mm : 0.0;
   BundleCameraFrames frames(bundle);
   const CameraModel camera = camera_model(session);
-  const SlamResult slam = run_skin_slam(frames, camera, slam_options, progress);
-  MethodOutput out{slam_poses(slam, session), slam_report(slam)};
+  SlamResult slam = run_skin_slam(frames, camera, slam_options, progress);
+  std::optional<FusionResult> fusion;
+  if (options.fusion) {
+    BundleUltrasoundFrames ultrasound(bundle);
+    std::vector<double> times;
+    for (const FrameEntry& f : session.frames) times.push_back(f.t);
+    fusion = fuse_poses(slam, times, ultrasound, ultrasound_geometry(bundle), camera.K(), options.fusion_options, progress);
+    apply_fused_poses(slam, *fusion);
+  }
+  MethodOutput out{slam_poses(slam, session), slam_report(slam, fusion ? &*fusion : nullptr)};
   if (slam.map.keyframe_count() > 0) {
     const auto start = std::chrono::steady_clock::now();
     write_skin_map(out_dir / "skin_map.bin", slam.map, camera, slam.metric);
@@ -89,6 +98,10 @@ std::string SessionReconstructionOptions::check() const {
   if (std::string bad = planar.check(); !bad.empty()) return "planar." + bad;
   if (std::string bad = slam.check(); !bad.empty()) return "slam." + bad;
   if (std::string bad = volume.check(); !bad.empty()) return "volume." + bad;
+  if (std::string bad = fusion_options.check(); !bad.empty()) return "fusion_options." + bad;
+  if (fusion && method == ReconstructionMethod::kPlanar) {
+    return "fusion needs skin SLAM's map correspondences: use method auto or slam with fusion";
+  }
   return {};
 }
 

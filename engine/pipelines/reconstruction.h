@@ -6,6 +6,7 @@
 #include <string>
 
 #include "engine/core/progress.h"
+#include "engine/fusion/fusion_options.h"
 #include "engine/io/report_file.h"
 #include "engine/io/session_bundle.h"
 #include "engine/planar/planar_tracker.h"
@@ -22,6 +23,10 @@ struct SessionReconstructionOptions {
   ReconstructionMethod method = ReconstructionMethod::kAuto;
   PlanarTrackerOptions planar;
   SlamOptions slam;  // marker_size_mm is taken from the session
+  // Bayesian pose fusion of the SLAM poses with the ultrasound frames (thesis 2.3);
+  // skin SLAM only.
+  bool fusion = false;
+  FusionOptions fusion_options;
   // Compounding of the ultrasound frames at the estimated poses into volume.mha.
   ReconstructionOptions volume;
 

@@ -1,8 +1,54 @@
 #include "engine/pipelines/slam_report.h"
 
 #include <cmath>
+#include <map>
+#include <string>
+
+#include "engine/fusion/pose_fusion.h"
 
 namespace skinmap {
+
+namespace {
+
+nlohmann::json fusion_json(const FusionResult& fusion) {
+  nlohmann::json frames = nlohmann::json::array();
+  std::map<std::string, int> outcomes;
+  double solve = 0.0;
+  int solved = 0;
+  for (std::size_t i = 0; i < fusion.frames.size(); ++i) {
+    const FusedFrame& f = fusion.frames[i];
+    ++outcomes[to_string(f.outcome)];
+    if (f.outcome == FusionOutcome::kUntracked || f.outcome == FusionOutcome::kNoPrevious) continue;
+    solve += f.seconds;
+    ++solved;
+    frames.push_back({{"index", i},
+                      {"outcome", to_string(f.outcome)},
+                      {"camera_rms_px", f.camera_rms_px},
+                      {"fused_rms_px", f.fused_rms_px},
+                      {"camera_us_grey", f.camera_us_grey},
+                      {"fused_us_grey", f.fused_us_grey},
+                      {"sigma_moved", std::isfinite(f.sigma_moved) ? nlohmann::json(f.sigma_moved) : nlohmann::json()}});
+  }
+  return {{"enabled", true},
+          {"skipped", fusion.skipped},
+          {"fused", fusion.fused},
+          {"kept_camera_only", fusion.kept},
+          {"outcomes", outcomes},
+          {"prior_translation_mm", fusion.prior_translation_mm},
+          {"prior_rotation_deg", fusion.prior_rotation_deg},
+          {"prior_measured", fusion.measured_prior},
+          {"ultrasound_grey", fusion.ultrasound_grey},
+          {"ultrasound_measured", fusion.measured_ultrasound},
+          {"seconds", fusion.seconds},
+          {"solve_ms_per_frame", solved > 0 ? 1000.0 * solve / solved : 0.0},
+          {"frames", frames},
+          {"meaning",
+           "Bayesian pose fusion (thesis 2.3): per frame the outcome, the reprojection RMS (ideal px) and the mean "
+           "absolute ultrasound difference with the previous image (grey levels) at the camera-only and the used pose, "
+           "and how far the fused pose lay from the camera-only one in sigma of the camera covariance"}};
+}
+
+}  // namespace
 
 PosesFile slam_poses(const SlamResult& slam, const Session& session) {
   PosesFile poses;
@@ -22,7 +68,7 @@ PosesFile slam_poses(const SlamResult& slam, const Session& session) {
   return poses;
 }
 
-Report slam_report(const SlamResult& slam) {
+Report slam_report(const SlamResult& slam, const FusionResult* fusion) {
   Report report;
   report.method = "slam";
   report.scale = slam.metric ? "metric" : "arbitrary";
@@ -41,6 +87,7 @@ Report slam_report(const SlamResult& slam) {
                        {"translation_mm", std::sqrt(centre.trace())},
                        {"rotation_deg", std::sqrt(f.covariance->block<3, 3>(0, 0).trace()) * 180.0 / M_PI},
                        {"relocalized", f.relocalized}});
+      if (fusion) sigma.back()["fused"] = fusion->frames[i].outcome == FusionOutcome::kFused;
     }
   }
   const SlamStageTimes& t = slam.times;
@@ -53,12 +100,17 @@ Report slam_report(const SlamResult& slam) {
                    {"global bundle adjustment", t.global_adjustment},
                    {"final pose refinement", t.final_refinement},
                    {"scale", t.scale}};
+  if (fusion) report.stages.push_back({"pose fusion", fusion->seconds});
   report.extra["reprojection_error_meaning"] = "slam: RMS reprojection error of the frame's inlier map points, ideal pixels";
   report.extra["keyframe_meaning"] = "slam: the frame is a keyframe of the skin map";
   report.extra["pose_uncertainty"] = sigma;
   report.extra["pose_uncertainty_meaning"] =
-      "1-sigma of the camera centre (mm, or map units without a marker) and rotation (deg) from the final refinement's "
-      "covariance, scaled by the frame's reprojection variance";
+      fusion ? "1-sigma of the camera centre (mm, or map units without a marker) and rotation (deg): for a fused frame "
+               "(fused: true) the covariance of the fusion's solve (every term whitened by its spread), otherwise the "
+               "final SLAM refinement's, scaled by the frame's reprojection variance"
+             : "1-sigma of the camera centre (mm, or map units without a marker) and rotation (deg) from the final "
+               "refinement's covariance, scaled by the frame's reprojection variance";
+  report.extra["fusion"] = fusion ? fusion_json(*fusion) : nlohmann::json{{"enabled", false}};
   nlohmann::json map = {{"keyframes", slam.map.keyframe_count()},
                         {"points", slam.map.valid_point_count()},
                         {"bytes", slam.map_bytes},

@@ -9,7 +9,11 @@
 
 namespace skinmap {
 
+struct FusionResult;
+
 PosesFile slam_poses(const SlamResult& slam, const Session& session);
-Report slam_report(const SlamResult& slam);
+// With `fusion`, `slam` carries the fused poses (apply_fused_poses) and the report says,
+// per frame, whether the pose was fused and what each energy term saw.
+Report slam_report(const SlamResult& slam, const FusionResult* fusion = nullptr);
 
 }  // namespace skinmap

@@ -10,6 +10,7 @@
 
 #include "engine/core/error.h"
 #include "engine/simulation/counter_hash.h"
+#include "engine/simulation/probe_hairs.h"
 #include "engine/simulation/surface.h"
 
 namespace skinmap::sim {
@@ -121,6 +122,7 @@ std::string CameraLook::check() const {
   if (!(led_beam_exponent >= 0 && led_beam_exponent < 50)) return "led_beam_exponent";
   if (!(focus_breathing_mm >= 0 && focus_breathing_mm < 5)) return "focus_breathing_mm";
   if (!(focus_breathing_period_s > 0.05 && focus_breathing_period_s < 1e4)) return "focus_breathing_period_s";
+  if (!(rolling_shutter_ms >= 0 && rolling_shutter_ms <= 100)) return "rolling_shutter_ms";
   if (!(lens_focal_mm > 0.5 && lens_focal_mm < focus_mm - focus_breathing_mm - 0.5)) return "lens_focal_mm";
   return "";
 }
@@ -143,8 +145,8 @@ struct CameraRenderer::Moment {
 };
 
 CameraRenderer::CameraRenderer(const CameraModel& camera, const Surface& surface, const MipTexture& texture,
-                               const CameraLook& look, unsigned gel_seed)
-    : camera_(camera), surface_(surface), texture_(texture), look_(look) {
+                               const CameraLook& look, unsigned gel_seed, const ProbeHairs* hairs)
+    : camera_(camera), surface_(surface), texture_(texture), hairs_(hairs), look_(look) {
   if (const std::string bad = look.check(); !bad.empty()) {
     throw Error(ErrorKind::kInvalidArgument, "set up the camera renderer", bad, "the value is out of range");
   }
@@ -304,7 +306,8 @@ bool CameraRenderer::trace(const Eigen::Matrix3d& R, const Eigen::Vector3d& C, c
   return true;
 }
 
-void CameraRenderer::shade(const Node& n, const Moment& m, float* bgr, float& film_glint) const {
+void CameraRenderer::shade(const Node& n, const Moment& m, const MipTexture* hair, float* bgr,
+                           float& film_glint) const {
   // The gel surface where this pixel's ray crosses it, bilinearly on the periodic tile.
   using Vec6f = cv::Vec<float, 6>;
   const double gu = (n.u + n.eu) / gel_step_ - 0.5, gv = (n.v + n.ev) / gel_step_ - 0.5;
@@ -321,7 +324,13 @@ void CameraRenderer::shade(const Node& n, const Moment& m, float* bgr, float& fi
   // Refraction at that surface (gel index 1.336) shifts the skin point seen.
   const float k = static_cast<float>(look_.gel_thickness_mm * (1.0 - 1.0 / 1.336));
   float albedo[3];
-  texture_.sample_lod(n.u - k * (s[0] + s[2]), n.v - k * (s[1] + s[3]), std::max(0.0f, n.lod), albedo);
+  const double su = n.u - k * (s[0] + s[2]), sv = n.v - k * (s[1] + s[3]);
+  texture_.sample_lod(su, sv, std::max(0.0f, n.lod), albedo);
+  if (hair != nullptr) {
+    float h = 0.0f;
+    hair->sample_lod(su, sv, std::max(0.0f, n.lod), &h);
+    for (int c = 0; c < 3; ++c) albedo[c] += h * (kHairAlbedo[c] - albedo[c]);
+  }
   // Blinn-Phong on the outward gel normal (-n - su tu - sv tv) / |.|.
   const float nh = (n.a0 + n.a1 * s[0] + n.a2 * s[1]) / std::sqrt(1.0f + s[0] * s[0] + s[1] * s[1]);
   float glint = 0.0f;
@@ -371,16 +380,31 @@ CameraRenderer::Moment CameraRenderer::moment(const Rigid3& world_from_camera, d
 }
 
 void CameraRenderer::render_radiance(const Rigid3& world_from_camera, const Moment& m, cv::Mat& diffuse,
-                                     cv::Mat& film) const {
+                                     cv::Mat& film, const std::function<Rigid3(double)>* pose_at) const {
   const int w = camera_.width(), h = camera_.height();
   diffuse.create(h, w, CV_32FC3);
   film.create(h, w, CV_32F);
-  const Eigen::Matrix3d R = world_from_camera.rotation_matrix();
-  const Eigen::Vector3d C = world_from_camera.translation;
-  const Eigen::Vector3d led = world_from_camera * Eigen::Vector3d(look_.led_x_mm, look_.led_y_mm, 0.0);
+  // The probe's pose for each row of nodes: the frame's, or with a rolling shutter the
+  // pose when that row was read out (the frame's time is the middle row's).
+  struct RowPose {
+    Eigen::Matrix3d R;
+    Eigen::Vector3d C, led;
+  };
+  std::vector<RowPose> row_pose(static_cast<std::size_t>(nodes_y_));
+  const bool rolling = pose_at != nullptr && *pose_at && look_.rolling_shutter_ms > 0.0;
+  for (int j = 0; j < nodes_y_; ++j) {
+    const Rigid3 pose =
+        rolling ? (*pose_at)(m.t + (std::min(1.0, j * kCell / (h - 1.0)) - 0.5) * look_.rolling_shutter_ms / 1000.0)
+                : world_from_camera;
+    row_pose[static_cast<std::size_t>(j)] = {pose.rotation_matrix(), pose.translation,
+                                             pose * Eigen::Vector3d(look_.led_x_mm, look_.led_y_mm, 0.0)};
+  }
   std::vector<Node> nodes(static_cast<std::size_t>(nodes_x_) * static_cast<std::size_t>(nodes_y_));
   cv::parallel_for_(cv::Range(0, nodes_y_), [&](const cv::Range& rows) {
     for (int j = rows.start; j < rows.end; ++j) {
+      const Eigen::Matrix3d& R = row_pose[static_cast<std::size_t>(j)].R;
+      const Eigen::Vector3d& C = row_pose[static_cast<std::size_t>(j)].C;
+      const Eigen::Vector3d& led = row_pose[static_cast<std::size_t>(j)].led;
       for (int i = 0; i < nodes_x_; ++i) {
         const cv::Vec3d r = rays_.at<cv::Vec3d>(j, i);
         trace(R, C, led, m, Eigen::Vector3d(r[0], r[1], r[2]), node_angle_.at<double>(j, i),
@@ -388,9 +412,14 @@ void CameraRenderer::render_radiance(const Rigid3& world_from_camera, const Mome
       }
     }
   });
+  const MipTexture hair = hairs_ != nullptr ? hair_layer(nodes, m) : MipTexture();
+  const MipTexture* hair_ptr = hair.level_count() > 0 ? &hair : nullptr;
   const int cells_y = nodes_y_ - 1;
   cv::parallel_for_(cv::Range(0, cells_y), [&](const cv::Range& cell_rows) {
     for (int cj = cell_rows.start; cj < cell_rows.end; ++cj) {
+      const Eigen::Matrix3d& R = row_pose[static_cast<std::size_t>(cj)].R;
+      const Eigen::Vector3d& C = row_pose[static_cast<std::size_t>(cj)].C;
+      const Eigen::Vector3d& led = row_pose[static_cast<std::size_t>(cj)].led;
       for (int ci = 0; ci + 1 < nodes_x_; ++ci) {
         const Node* n00 = &nodes[static_cast<std::size_t>(cj * nodes_x_ + ci)];
         const Node* n10 = n00 + 1;
@@ -428,7 +457,7 @@ void CameraRenderer::render_radiance(const Rigid3& world_from_camera, const Mome
               n.eu = w00 * n00->eu + w10 * n10->eu + w01 * n01->eu + w11 * n11->eu;
               n.ev = w00 * n00->ev + w10 * n10->ev + w01 * n01->ev + w11 * n11->ev;
             }
-            shade(n, m, &o[x][0], fo[x]);
+            shade(n, m, hair_ptr, &o[x][0], fo[x]);
           }
         }
       }
@@ -436,6 +465,39 @@ void CameraRenderer::render_radiance(const Rigid3& world_from_camera, const Mome
   });
   // The film's LED image is out of focus (see film_defocus_px_).
   if (film_defocus_px_ > 0.3) cv::GaussianBlur(film, film, cv::Size(0, 0), film_defocus_px_);
+}
+
+MipTexture CameraRenderer::hair_layer(const std::vector<Node>& nodes, const Moment& m) const {
+  // The skin in view (plus what refraction and blur bring in), on the texture's texel
+  // grid so that the layer's texels coincide with the texture's.
+  double u0 = 1e18, v0 = 1e18, u1 = -1e18, v1 = -1e18;
+  for (const Node& n : nodes) {
+    if (!n.hit) continue;
+    u0 = std::min(u0, n.u);
+    v0 = std::min(v0, n.v);
+    u1 = std::max(u1, n.u);
+    v1 = std::max(v1, n.v);
+  }
+  if (!(u1 > u0 && v1 > v0)) return MipTexture();
+  constexpr double kMargin = 1.5;
+  const double t = texture_.texel_mm(), anchor = 16.0 * t;
+  u0 = texture_.u0() + std::floor((u0 - kMargin - texture_.u0()) / anchor) * anchor;
+  v0 = texture_.v0() + std::floor((v0 - kMargin - texture_.v0()) / anchor) * anchor;
+  const int w = static_cast<int>(std::ceil((u1 + kMargin - u0) / anchor)) * 16;
+  const int h = static_cast<int>(std::ceil((v1 + kMargin - v0) / anchor)) * 16;
+  std::vector<HairStrand> seen;
+  for (HairStrand& s : hairs_->at(m.t)) {
+    const bool near = std::any_of(s.nodes.begin(), s.nodes.end(), [&](const Eigen::Vector2d& p) {
+      return p.x() > u0 - 1 && p.y() > v0 - 1 && p.x() < u0 + w * t + 1 && p.y() < v0 + h * t + 1;
+    });
+    if (near) seen.push_back(std::move(s));
+  }
+  if (seen.empty()) return MipTexture();
+  cv::Mat coverage(h, w, CV_8U, cv::Scalar(0));
+  draw_hairs(seen, u0, v0, t, coverage);
+  cv::Mat base;
+  coverage.convertTo(base, CV_16U, 257.0);
+  return MipTexture(base, u0, v0, t);
 }
 
 cv::Mat CameraRenderer::radiance(const Rigid3& world_from_camera, double t,
@@ -461,7 +523,7 @@ cv::Mat CameraRenderer::render(const std::function<Rigid3(double)>& pose_at, dou
   };
   thread_local Scratch scratch;
   cv::Mat &rad = scratch.rad, &film = scratch.film, &raw = scratch.raw, &rgb16 = scratch.rgb16;
-  render_radiance(pose, moment(pose, t, pose_at), rad, film);
+  render_radiance(pose, moment(pose, t, pose_at), rad, film, &pose_at);
   // Motion blur: the image motion of the view centre over the exposure, as a line PSF
   // (bilinear taps along the segment). The film glint is left out: its defocus blur
   // is several times wider than the motion.

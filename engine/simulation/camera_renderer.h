@@ -26,6 +26,7 @@
 namespace skinmap::sim {
 
 class Surface;
+class ProbeHairs;
 
 struct CameraLook {
   int exposure_level = 3;          // 1..4; level 3 is the thesis's working level
@@ -78,15 +79,21 @@ struct CameraLook {
   double focus_breathing_mm = 0.5;
   double focus_breathing_period_s = 3.0;
   double lens_focal_mm = 3.6;
+  // Rolling shutter: a webcam's CMOS sensor reads its rows out one after the other
+  // over this time (ms, top row first), so each row sees the skin from where the probe
+  // was when it was read; hand tremor changes that shear from frame to frame, which no
+  // pinhole model explains. 0: a global shutter (all rows at the frame's time).
+  double rolling_shutter_ms = 0.0;
   std::string check() const;       // first bad field, or ""
 };
 
 class CameraRenderer {
  public:
   // `gel_seed` chooses the gel ripples (fresh gel for every visit); the region the
-  // gel covers is the texture's.
+  // gel covers is the texture's. `hairs` (may be null, else it must outlive the
+  // renderer): hairs drawn over the texture as the probe has moved them at each moment.
   CameraRenderer(const CameraModel& camera, const Surface& surface, const MipTexture& texture,
-                 const CameraLook& look, unsigned gel_seed);
+                 const CameraLook& look, unsigned gel_seed, const ProbeHairs* hairs = nullptr);
 
   // An 8-bit BGR frame. `pose_at(t)` gives world_from_camera at any time: the frame is
   // exposed over [t - e/2, t + e/2]. `noise_seed` makes the sensor noise reproducible.
@@ -108,18 +115,23 @@ class CameraRenderer {
   // LED reflection (CV_32F, white), before motion blur and the sensor.
   struct Moment;  // the time-varying state of one frame
   Moment moment(const Rigid3& world_from_camera, double t, const std::function<Rigid3(double)>& pose_at) const;
-  void render_radiance(const Rigid3& world_from_camera, const Moment& m, cv::Mat& diffuse, cv::Mat& film) const;
+  // `pose_at` (may be null): the path, for a rolling shutter's per-row poses.
+  void render_radiance(const Rigid3& world_from_camera, const Moment& m, cv::Mat& diffuse, cv::Mat& film,
+                       const std::function<Rigid3(double)>* pose_at = nullptr) const;
 
   const CameraModel camera_;
   const Surface& surface_;
   const MipTexture& texture_;
+  const ProbeHairs* hairs_ = nullptr;
   CameraLook look_;
   struct Node;
   static constexpr int kCell = 8;
   // Exact geometry of one ray: false when it misses the surface.
   bool trace(const Eigen::Matrix3d& R, const Eigen::Vector3d& C, const Eigen::Vector3d& led, const Moment& m,
              const Eigen::Vector3d& dc, double pix_angle, double vignette, Node& node) const;
-  void shade(const Node& n, const Moment& m, float* bgr, float& film_glint) const;
+  void shade(const Node& n, const Moment& m, const MipTexture* hair, float* bgr, float& film_glint) const;
+  // Coverage of the moved hairs over the skin the nodes see at moment m.
+  MipTexture hair_layer(const std::vector<Node>& nodes, const Moment& m) const;
   Eigen::Vector3d ray(double x, double y, double* pix_angle, double* vignette) const;
 
   cv::Mat rays_;        // CV_64FC3 unit rays at the grid nodes

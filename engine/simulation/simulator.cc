@@ -2,10 +2,15 @@
 
 #include <algorithm>
 #include <chrono>
-#include <future>
 #include <cmath>
+#include <condition_variable>
+#include <exception>
+#include <future>
+#include <map>
+#include <mutex>
 #include <optional>
 #include <random>
+#include <thread>
 
 #include <opencv2/imgproc.hpp>
 
@@ -81,6 +86,7 @@ std::string SimulationOptions::check() const {
   if (!(cylinder_radius_mm >= 20 && cylinder_radius_mm <= 200)) return "cylinder_radius_mm";
   if (!(curved_amplitude_mm >= 0 && curved_amplitude_mm <= 10)) return "curved_amplitude_mm";
   if (!(marker_size_mm >= 0.5 && marker_size_mm <= 8)) return "marker_size_mm";
+  if (threads < 0 || threads > 256) return "threads";
   if (const std::string b = texture.check(); !b.empty()) return "texture." + b;
   if (const std::string b = path.check(); !b.empty()) return "path." + b;
   if (const std::string b = camera.check(); !b.empty()) return "camera." + b;
@@ -164,7 +170,18 @@ SimulatedScene::SimulatedScene(const SimulationOptions& options)
   texture_ = make_skin_texture(options.texture, seen.value_or(region), options.seed,
                                options_.marker ? &marker_ : nullptr);
   phantom_ = phantom.get();
-  camera_renderer_ = std::make_unique<CameraRenderer>(camera_, *surface_, texture_, look_, visit_seed_);
+  if (options.texture.probe_moves_hairs && options.texture.kind == TextureKind::kNatural &&
+      options.texture.hairs_per_cm2 > 0) {
+    // The face of the linear transducer: as wide as its image, 8 mm in elevation.
+    TransducerFace face;
+    face.centre = contact;
+    face.half_x = (options.ultrasound.width - 1) * options.ultrasound.spacing_mm / 2.0;
+    const Trajectory& tr = *trajectory_;
+    hairs_ = std::make_unique<ProbeHairs>(skin_hairs(options.texture, seen.value_or(region), options.seed), *surface_,
+                                          face, [&tr](double t) { return tr.world_from_camera(t); },
+                                          trajectory_->frame_times().back() + 0.1);
+  }
+  camera_renderer_ = std::make_unique<CameraRenderer>(camera_, *surface_, texture_, look_, visit_seed_, hairs_.get());
   ultrasound_renderer_ = std::make_unique<UltrasoundRenderer>(*phantom_, options.ultrasound);
 }
 
@@ -229,6 +246,7 @@ GroundTruth SimulatedScene::ground_truth() const {
   const char* kinds[] = {"natural", "artificial", "file"};
   e["texture"] = {{"kind", kinds[static_cast<int>(options_.texture.kind)]}, {"tone", options_.texture.tone},
                   {"hairs_per_cm2", options_.texture.hairs_per_cm2}, {"texel_mm", options_.texture.texel_mm}};
+  if (hairs_) e["texture"]["probe_moves_hairs"] = true;
   if (options_.texture.kind == TextureKind::kFile) {
     e["texture"]["file"] = options_.texture.file;
     e["texture"]["width_mm"] = options_.texture.file_width_mm;
@@ -242,6 +260,90 @@ GroundTruth SimulatedScene::ground_truth() const {
   return g;
 }
 
+namespace {
+
+// Renders a scene's frames on `workers` threads, each frame whole on one thread, and
+// hands them to `write` in order on the calling thread. At most `workers` + 1 frames
+// are rendered ahead of the one being written, so memory stays bounded whatever the
+// session's length. A worker's exception, or one from `write`, stops the others and
+// is rethrown here.
+class FramePipeline {
+ public:
+  struct Frame {
+    cv::Mat camera, ultrasound;
+  };
+
+  FramePipeline(const SimulatedScene& scene, int workers) : scene_(scene), window_(static_cast<std::size_t>(workers) + 1) {
+    for (int k = 0; k < workers; ++k) threads_.emplace_back([this] { work(); });
+  }
+  ~FramePipeline() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    changed_.notify_all();
+    for (std::thread& t : threads_) t.join();
+  }
+
+  // Frame i once rendered (frames must be taken in order, 0, 1, ...).
+  Frame take(std::size_t i) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    changed_.wait(lock, [&] { return failure_ || ready_.count(i) > 0; });
+    if (failure_) std::rethrow_exception(failure_);
+    Frame f = std::move(ready_[i]);
+    ready_.erase(i);
+    written_ = i + 1;
+    lock.unlock();
+    changed_.notify_all();
+    return f;
+  }
+
+ private:
+  void work() {
+    for (;;) {
+      std::size_t i = 0;
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        changed_.wait(lock, [&] { return stop_ || failure_ || next_ >= scene_.frame_count() || next_ < written_ + window_; });
+        if (stop_ || failure_ || next_ >= scene_.frame_count()) return;
+        i = next_++;
+      }
+      Frame f;
+      try {
+        f.camera = scene_.render_camera(i);
+        f.ultrasound = scene_.render_ultrasound(i);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(mutex_);
+        if (!failure_) failure_ = std::current_exception();
+        changed_.notify_all();
+        return;
+      }
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        ready_.emplace(i, std::move(f));
+      }
+      changed_.notify_all();
+    }
+  }
+
+  const SimulatedScene& scene_;
+  const std::size_t window_;
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  std::size_t next_ = 0, written_ = 0;
+  std::map<std::size_t, Frame> ready_;
+  std::exception_ptr failure_;
+  bool stop_ = false;
+  std::vector<std::thread> threads_;
+};
+
+int worker_count(int threads) {
+  if (threads > 0) return threads;
+  return static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 64u));
+}
+
+}  // namespace
+
 SimulationResult simulate(const SimulationOptions& options, const std::filesystem::path& out_dir, Progress& progress) {
   const auto start = std::chrono::steady_clock::now();
   SimulatedScene scene(options);
@@ -250,21 +352,20 @@ SimulationResult simulate(const SimulationOptions& options, const std::filesyste
   std::vector<cv::Mat> sheet_camera, sheet_us;
   const std::size_t sheet_every = std::max<std::size_t>(1, (n + 3) / 4);
   progress.begin("simulate", static_cast<std::int64_t>(n));
-  std::future<void> pending;
-  for (std::size_t i = 0; i < n; ++i) {
-    progress.check_cancelled();
-    const cv::Mat cam = scene.render_camera(i);
-    const cv::Mat us = scene.render_ultrasound(i);
-    // PNG encoding of frame i overlaps the rendering of frame i + 1.
-    if (pending.valid()) pending.get();
-    pending = std::async(std::launch::async, [&writer, t = scene.time(i), cam, us] { writer.add_frame(t, cam, us); });
-    if (!options.preview.empty() && i % sheet_every == 0 && sheet_camera.size() < 4) {
-      sheet_camera.push_back(cam);
-      sheet_us.push_back(us);
+  {
+    // Frames render in parallel while this thread encodes and writes them in order.
+    FramePipeline frames(scene, worker_count(options.threads));
+    for (std::size_t i = 0; i < n; ++i) {
+      progress.check_cancelled();
+      FramePipeline::Frame f = frames.take(i);
+      writer.add_frame(scene.time(i), f.camera, f.ultrasound);
+      if (!options.preview.empty() && i % sheet_every == 0 && sheet_camera.size() < 4) {
+        sheet_camera.push_back(f.camera);
+        sheet_us.push_back(f.ultrasound);
+      }
+      progress.advance();
     }
-    progress.advance();
   }
-  if (pending.valid()) pending.get();
   progress.end();
   GroundTruth truth = scene.ground_truth();
   if (options.calibration) {

@@ -18,6 +18,7 @@
 #include "engine/simulation/calibration_recordings.h"
 #include "engine/simulation/camera_renderer.h"
 #include "engine/simulation/phantom.h"
+#include "engine/simulation/probe_hairs.h"
 #include "engine/simulation/scale_marker.h"
 #include "engine/simulation/skin_texture.h"
 #include "engine/simulation/surface.h"
@@ -43,6 +44,9 @@ struct SimulationOptions {
   CalibrationOptions calibration_options;
   std::filesystem::path preview;     // contact sheet PNG, or empty
   bool overwrite = false;            // replace an existing session in the output folder
+  // Frames rendered at once by simulate() (0: the machine's hardware threads). The
+  // files do not depend on it: frames are written in order, each rendered alone.
+  int threads = 0;
   // The first bad field ("path.length_mm", "camera.exposure_level"...) or "".
   std::string check() const;
 };
@@ -69,6 +73,9 @@ class SimulatedScene {
   const Phantom& phantom() const { return *phantom_; }
   const ScaleMarker* marker() const { return options_.marker ? &marker_ : nullptr; }
   const CameraLook& look() const { return look_; }
+  // The hairs the transducer moves (texture.probe_moves_hairs), or null.
+  const ProbeHairs* probe_hairs() const { return hairs_.get(); }
+  const CameraRenderer& camera_renderer() const { return *camera_renderer_; }
 
   // `exposure_level` 1..4 renders at another level than the visit's (0: the visit's).
   cv::Mat render_camera(std::size_t i, int exposure_level = 0) const;
@@ -91,6 +98,7 @@ class SimulatedScene {
   MipTexture texture_;
   std::unique_ptr<Phantom> phantom_;
   std::unique_ptr<Trajectory> trajectory_;
+  std::unique_ptr<ProbeHairs> hairs_;
   std::unique_ptr<CameraRenderer> camera_renderer_;
   std::unique_ptr<UltrasoundRenderer> ultrasound_renderer_;
 };

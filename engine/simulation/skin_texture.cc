@@ -266,44 +266,8 @@ cv::Mat pores(const SkinHash& hash, const Grid& g, double per_mm2) {
   return f;
 }
 
-// Hairs of a body site share a direction (the patient's hair stream); each starts in
-// a 10 mm cell and may reach 12 mm out of it, so a region draws the hairs of the cells
-// around it too.
-cv::Mat hairs(const SkinHash& hash, const Grid& g, double per_cm2) {
-  cv::Mat hm(g.size, CV_8U, cv::Scalar(0));
-  constexpr double kCell = 10.0, kReach = 13.0;
-  const double stream = hash.uniform(31, 0) * kPi;
-  const auto a0 = static_cast<std::int64_t>(std::floor((g.u0 - kReach) / kCell));
-  const auto a1 = static_cast<std::int64_t>(std::floor((g.u0 + g.size.width * g.t + kReach) / kCell));
-  const auto b0 = static_cast<std::int64_t>(std::floor((g.v0 - kReach) / kCell));
-  const auto b1 = static_cast<std::int64_t>(std::floor((g.v0 + g.size.height * g.t + kReach) / kCell));
-  for (std::int64_t b = b0; b <= b1; ++b) {
-    for (std::int64_t a = a0; a <= a1; ++a) {
-      const int n = hash.poisson(32, a, b, per_cm2 * kCell * kCell / 100.0);
-      for (int k = 0; k < n; ++k) {
-        auto uni = [&](int which) { return hash.uniform(33, a, b, 8 * k + which); };
-        double x = (a + uni(0)) * kCell, y = (b + uni(1)) * kCell;
-        double dir = stream + (uni(2) - 0.5) * 0.9;
-        const double length = 3.0 + 9.0 * uni(3), width_mm = 0.03 + 0.04 * uni(4);
-        const double bend = (uni(5) - 0.5) * 0.16;
-        std::vector<cv::Point> pts;
-        for (double s = 0; s <= length; s += 0.25) {
-          pts.push_back(at_texel(g, x, y));
-          x += 0.25 * std::cos(dir);
-          y += 0.25 * std::sin(dir);
-          dir += bend * 0.25;
-        }
-        cv::polylines(hm, pts, false, cv::Scalar(230), std::max(1, static_cast<int>(std::lround(width_mm / g.t))),
-                      cv::LINE_AA, 4);
-      }
-    }
-  }
-  cv::Mat f;
-  hm.convertTo(f, CV_32F, 1.0 / 255.0);
-  return f;
-}
-
-void natural(const SkinHash& hash, const Grid& g, const TextureOptions& o, cv::Mat& albedo) {
+// `hair`: coverage of the hairs printed in the texture (CV_32F), or empty.
+void natural(const SkinHash& hash, const Grid& g, const TextureOptions& o, const cv::Mat& hair, cv::Mat& albedo) {
   const cv::Size size = albedo.size();
   // Melanin mottling at three scales and blood (erythema) patches: low contrast, as
   // the thesis finds skin before contrast enhancement.
@@ -320,7 +284,6 @@ void natural(const SkinHash& hash, const Grid& g, const TextureOptions& o, cv::M
   }
   const cv::Mat lines = skin_lines(hash, g);
   const cv::Mat pore = pores(hash, g, 1.2);
-  const cv::Mat hair = o.hairs_per_cm2 > 0 ? hairs(hash, g, o.hairs_per_cm2) : cv::Mat();
   const cv::Vec3f base = kToneAlbedo[static_cast<std::size_t>(o.tone - 1)];
   // Subsurface scattering: light crosses the pigmented epidermis once going in and once
   // coming out, and diffuses in the dermis between (red a few tenths of a millimetre,
@@ -341,7 +304,7 @@ void natural(const SkinHash& hash, const Grid& g, const TextureOptions& o, cv::M
       diffused[static_cast<std::size_t>(c)] = pass[static_cast<std::size_t>(c)];
     }
   }
-  const cv::Vec3f hair_albedo(0.025f, 0.028f, 0.035f);
+  const cv::Vec3f hair_albedo(kHairAlbedo[0], kHairAlbedo[1], kHairAlbedo[2]);
   const float sc = static_cast<float>(o.surface_reflectance);
   cv::parallel_for_(cv::Range(0, size.height), [&](const cv::Range& rows) {
     for (int y = rows.start; y < rows.end; ++y) {
@@ -439,6 +402,54 @@ void print_marker(const ScaleMarker& marker, const TextureRegion& region, double
 
 }  // namespace
 
+// Hairs of a body site share a direction (the patient's hair stream); each starts in
+// a 10 mm cell and may reach 12 mm out of it, so a region draws the hairs of the cells
+// around it too.
+std::vector<HairStrand> skin_hairs(const TextureOptions& options, const TextureRegion& region, unsigned seed) {
+  std::vector<HairStrand> strands;
+  if (options.kind != TextureKind::kNatural || !(options.hairs_per_cm2 > 0)) return strands;
+  const SkinHash hash(seed);
+  constexpr double kCell = 10.0, kReach = 13.0;
+  const double stream = hash.uniform(31, 0) * kPi;
+  const auto a0 = static_cast<std::int64_t>(std::floor((region.u0 - kReach) / kCell));
+  const auto a1 = static_cast<std::int64_t>(std::floor((region.u1 + kReach) / kCell));
+  const auto b0 = static_cast<std::int64_t>(std::floor((region.v0 - kReach) / kCell));
+  const auto b1 = static_cast<std::int64_t>(std::floor((region.v1 + kReach) / kCell));
+  for (std::int64_t b = b0; b <= b1; ++b) {
+    for (std::int64_t a = a0; a <= a1; ++a) {
+      const int n = hash.poisson(32, a, b, options.hairs_per_cm2 * kCell * kCell / 100.0);
+      for (int k = 0; k < n; ++k) {
+        auto uni = [&](int which) { return hash.uniform(33, a, b, 8 * k + which); };
+        double x = (a + uni(0)) * kCell, y = (b + uni(1)) * kCell;
+        double dir = stream + (uni(2) - 0.5) * 0.9;
+        const double length = 3.0 + 9.0 * uni(3);
+        HairStrand h;
+        h.width_mm = 0.03 + 0.04 * uni(4);
+        const double bend = (uni(5) - 0.5) * 0.16;
+        for (double s = 0; s <= length; s += kHairSegmentMm) {
+          h.nodes.emplace_back(x, y);
+          x += kHairSegmentMm * std::cos(dir);
+          y += kHairSegmentMm * std::sin(dir);
+          dir += bend * kHairSegmentMm;
+        }
+        strands.push_back(std::move(h));
+      }
+    }
+  }
+  return strands;
+}
+
+void draw_hairs(const std::vector<HairStrand>& strands, double u0, double v0, double texel_mm, cv::Mat& coverage) {
+  const Grid g{u0, v0, texel_mm, coverage.size()};
+  std::vector<cv::Point> pts;
+  for (const HairStrand& h : strands) {
+    pts.clear();
+    for (const Eigen::Vector2d& p : h.nodes) pts.push_back(at_texel(g, p.x(), p.y()));
+    cv::polylines(coverage, pts, false, cv::Scalar(230), std::max(1, static_cast<int>(std::lround(h.width_mm / g.t))),
+                  cv::LINE_AA, 4);
+  }
+}
+
 std::string TextureOptions::check() const {
   if (tone < 1 || tone > 4) return "tone";
   if (!(texel_mm >= 0.005 && texel_mm <= 0.5)) return "texel_mm";
@@ -473,7 +484,16 @@ MipTexture make_skin_texture(const TextureOptions& options, const TextureRegion&
   const Grid grid{snapped.u0, snapped.v0, t, cv::Size(w, h)};
   cv::Mat albedo(h, w, CV_32FC3);
   switch (options.kind) {
-    case TextureKind::kNatural: natural(hash, grid, options, albedo); break;
+    case TextureKind::kNatural: {
+      cv::Mat hair;
+      if (options.hairs_per_cm2 > 0 && !options.probe_moves_hairs) {
+        cv::Mat coverage(h, w, CV_8U, cv::Scalar(0));
+        draw_hairs(skin_hairs(options, snapped, seed), snapped.u0, snapped.v0, t, coverage);
+        coverage.convertTo(hair, CV_32F, 1.0 / 255.0);
+      }
+      natural(hash, grid, options, hair, albedo);
+      break;
+    }
     case TextureKind::kArtificial: artificial(hash, grid, options, albedo); break;
     case TextureKind::kFile: from_file(options, snapped, albedo); break;
   }

@@ -4,6 +4,9 @@
 #pragma once
 
 #include <string>
+#include <vector>
+
+#include <Eigen/Core>
 
 #include "engine/simulation/mip_texture.h"
 #include "engine/simulation/scale_marker.h"
@@ -25,6 +28,9 @@ struct TextureOptions {
   // Light the unpigmented stratum corneum scatters straight back: it veils the pigment,
   // which lowers the contrast of dark skin far more than of light skin.
   double surface_reflectance = 0.03;
+  // Hairs are left out of the texture and drawn by the camera renderer where the
+  // transducer has combed them at each moment (ProbeHairs); false prints them at rest.
+  bool probe_moves_hairs = false;
   // Returns the first bad field's name, or "" when all are valid.
   std::string check() const;
 };
@@ -32,6 +38,23 @@ struct TextureOptions {
 struct TextureRegion {
   double u0 = 0, v0 = 0, u1 = 0, v1 = 0;  // mm
 };
+
+// One hair lying on the skin: nodes from the root to the tip in skin (u, v) mm,
+// kHairSegmentMm apart, drawn with coverage 0.9 (230 of 255) and this width.
+struct HairStrand {
+  std::vector<Eigen::Vector2d> nodes;
+  double width_mm = 0.05;
+};
+constexpr double kHairSegmentMm = 0.25;
+// Linear reflectance (B, G, R) of a dark hair shaft.
+constexpr float kHairAlbedo[3] = {0.025f, 0.028f, 0.035f};
+
+// The patient's hairs (natural skin, options.hairs_per_cm2) that can reach `region`,
+// position-defined like the texture, in the order they are drawn.
+std::vector<HairStrand> skin_hairs(const TextureOptions& options, const TextureRegion& region, unsigned seed);
+// Draws the strands' coverage into `coverage` (CV_8U, 0..255), whose texel (0, 0) has
+// its corner at (u0, v0) and is `texel_mm` wide; later strands cover earlier ones.
+void draw_hairs(const std::vector<HairStrand>& strands, double u0, double v0, double texel_mm, cv::Mat& coverage);
 
 // Deterministic for `seed`, and position-defined: the texture of any region agrees texel
 // for texel with that of any other region of the same patient (the region is widened to

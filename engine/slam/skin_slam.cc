@@ -72,7 +72,7 @@ class SessionSlam {
     for (std::size_t i = a; i-- > 0;) track(i, predict(i, -1), false);
     progress_.end();
 
-    if (options_.final_bundle_adjustment) {
+    if (options_.final_bundle_adjustment && !result_.loops.empty()) {
       start = Clock::now();
       result_.final_bundle = adjust_whole_map(map(), view_.K, bundle);
       result_.times.global_adjustment = seconds_since(start);

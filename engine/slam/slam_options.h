@@ -105,6 +105,10 @@ struct SlamOptions {
   RetrievalOptions retrieval;  // relocalization after loss and loop detection
   LoopClosureOptions loop_closure;
   BundleAdjustmentOptions bundle;  // the global adjustments (loop closure, final)
+  // A global adjustment at the end of a session in which a loop closed (it spreads the
+  // loop's correction over the later keyframes too). Without a loop it never helped on
+  // the benches: the local adjustments leave a self-consistent map, and a global one
+  // over non-rigid skin traded drift for residual (plane sweep 0.30 -> 0.37 mm/10 mm).
   bool final_bundle_adjustment = true;
   ScaleMarkerOptions marker;
   MarkerFitOptions marker_fit;

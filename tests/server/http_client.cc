@@ -8,6 +8,7 @@
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
 
+#include <array>
 #include <cctype>
 #include <thread>
 
@@ -80,6 +81,30 @@ HttpReply HttpClient::request(const std::string& method, const std::string& targ
   throw std::runtime_error("unreachable");
 }
 
+HttpReply HttpClient::request_bytes(const std::string& method, const std::string& target, const char* data,
+                                    std::size_t size, const std::map<std::string, std::string>& headers) {
+  if (!impl_->stream) {
+    impl_->stream.emplace(impl_->ioc);
+    tcp::resolver resolver(impl_->ioc);
+    impl_->stream->connect(resolver.resolve(host_, std::to_string(port_)));
+    ++connections_;
+  }
+  std::string head = method + " " + target + " HTTP/1.1\r\nHost: " + host_ + "\r\nContent-Length: " + std::to_string(size) + "\r\n";
+  for (const auto& [k, v] : headers) head += k + ": " + v + "\r\n";
+  head += "\r\n";
+  const std::array<net::const_buffer, 2> parts = {net::buffer(head), net::buffer(data, size)};
+  net::write(impl_->stream->socket(), parts);
+  http::response_parser<http::string_body> parser;
+  parser.body_limit(std::uint64_t(1) << 32);
+  http::read(*impl_->stream, impl_->buffer, parser);
+  auto res = parser.release();
+  HttpReply reply;
+  reply.status = static_cast<int>(res.result_int());
+  reply.body = std::move(res.body());
+  if (!res.keep_alive()) disconnect();
+  return reply;
+}
+
 void HttpClient::send_partial(const std::string& method, const std::string& target, const std::string& body_prefix,
                               std::uint64_t declared_length, const std::map<std::string, std::string>& headers) {
   disconnect();
@@ -101,12 +126,14 @@ struct WsClient::Impl {
   beast::flat_buffer buffer;
 };
 
-WsClient::WsClient(const std::string& host, int port, const std::string& token) : impl_(std::make_unique<Impl>()) {
+WsClient::WsClient(const std::string& host, int port, const std::string& token, const std::string& target)
+    : impl_(std::make_unique<Impl>()) {
   tcp::resolver resolver(impl_->ioc);
   net::connect(impl_->ws.next_layer(), resolver.resolve(host, std::to_string(port)));
-  impl_->ws.set_option(beast::websocket::stream_base::decorator(
-      [token](beast::websocket::request_type& req) { req.set(http::field::authorization, "Bearer " + token); }));
-  impl_->ws.handshake(host + ":" + std::to_string(port), "/api/v1/ws");
+  impl_->ws.set_option(beast::websocket::stream_base::decorator([token](beast::websocket::request_type& req) {
+    if (!token.empty()) req.set(http::field::authorization, "Bearer " + token);
+  }));
+  impl_->ws.handshake(host + ":" + std::to_string(port), target);
 }
 
 WsClient::~WsClient() {
@@ -148,14 +175,14 @@ std::optional<nlohmann::json> WsClient::receive(std::chrono::milliseconds timeou
   return nlohmann::json::parse(text);
 }
 
-int websocket_upgrade_status(const std::string& host, int port, const std::string& token) {
+int websocket_upgrade_status(const std::string& host, int port, const std::string& token, const std::string& target) {
   HttpClient client(host, port);
   std::map<std::string, std::string> headers = {{"Connection", "Upgrade"},
                                                 {"Upgrade", "websocket"},
                                                 {"Sec-WebSocket-Version", "13"},
                                                 {"Sec-WebSocket-Key", "dGhlIHNhbXBsZSBub25jZQ=="}};
   if (!token.empty()) headers["Authorization"] = "Bearer " + token;
-  return client.request("GET", "/api/v1/ws", "", headers).status;
+  return client.request("GET", target, "", headers).status;
 }
 
 }  // namespace skinmap::testing

@@ -33,6 +33,10 @@ class HttpClient {
 
   HttpReply request(const std::string& method, const std::string& target, const std::string& body = "",
                     const std::map<std::string, std::string>& headers = {});
+  // The same request with a body given as bytes in place, written straight to the socket
+  // (no copies: for benchmarks of large uploads).
+  HttpReply request_bytes(const std::string& method, const std::string& target, const char* data, std::size_t size,
+                          const std::map<std::string, std::string>& headers = {});
   // Sends only the first `send_bytes` of a request whose Content-Length says `declared`
   // bytes, then returns without reading a reply (the connection stays half-sent).
   void send_partial(const std::string& method, const std::string& target, const std::string& body_prefix,
@@ -50,8 +54,8 @@ class HttpClient {
 
 class WsClient {
  public:
-  // Connects to ws://host:port/api/v1/ws with the token; throws on refusal.
-  WsClient(const std::string& host, int port, const std::string& token);
+  // Connects to ws://host:port + target with the token (none when empty); throws on refusal.
+  WsClient(const std::string& host, int port, const std::string& token, const std::string& target = "/api/v1/ws");
   ~WsClient();
 
   void send(const nlohmann::json& message);
@@ -68,6 +72,7 @@ class WsClient {
 };
 
 // The status of a WebSocket upgrade attempt (101 when accepted).
-int websocket_upgrade_status(const std::string& host, int port, const std::string& token);
+int websocket_upgrade_status(const std::string& host, int port, const std::string& token,
+                             const std::string& target = "/api/v1/ws");
 
 }  // namespace skinmap::testing

@@ -108,7 +108,9 @@ TEST(OpenApi, EveryOperationListsItsResponsesAndEveryGuardedOneItsTokenRefusal) 
       ASSERT_TRUE(op.contains("operationId")) << method << " " << path;
       const bool open = op.contains("security") && op["security"].empty();
       EXPECT_EQ(open, path == "/api/v1/health") << method << " " << path;
-      if (!open) EXPECT_TRUE(op["responses"].contains("401")) << method << " " << path << " lacks its 401";
+      if (!open) {
+        EXPECT_TRUE(op["responses"].contains("401")) << method << " " << path << " lacks its 401";
+      }
     }
   }
 }

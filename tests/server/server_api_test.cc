@@ -54,6 +54,24 @@ TEST(ServerApi, HealthNeedsNoTokenAndEveryOtherRouteRefusesRequestsWithoutOne) {
   EXPECT_EQ(websocket_upgrade_status("127.0.0.1", p.server().port(), p.token_a), 101);
 }
 
+TEST(ServerApi, MetricsNeedTheMetricsScopeAndThatScopeReadsNoClinicData) {
+  Platform p;
+  const HttpReply as_clinic = p.http().request("GET", "/api/v1/metrics", "", bearer(p.token_a));
+  EXPECT_EQ(as_clinic.status, 403) << as_clinic.body;
+  EXPECT_EQ(as_clinic.body.find("skinmap_jobs"), std::string::npos);
+  const std::string ops = add_clinic(p.data(), "Operator", "metrics");
+  const HttpReply as_ops = p.http().request("GET", "/api/v1/metrics", "", bearer(ops));
+  EXPECT_EQ(as_ops.status, 200);
+  EXPECT_NE(as_ops.body.find("skinmap_http_requests_total{method=\"GET\",route=\"/api/v1/metrics\",status=\"403\"} 1"),
+            std::string::npos)
+      << as_ops.body;
+  EXPECT_EQ(p.http().request("GET", "/api/v1/patients", "", bearer(ops)).status, 403);
+  const std::string both = add_clinic(p.data(), "Operator clinic", "read write metrics");
+  EXPECT_EQ(p.http().request("GET", "/api/v1/metrics", "", bearer(both)).status, 200);
+  EXPECT_EQ(p.http().request("GET", "/api/v1/patients", "", bearer(both)).status, 200);
+  EXPECT_NE(run_skinmap({"clinic", "add", "X", "--data", p.data().string(), "--scopes", "admin"}).exit_code, 0);
+}
+
 TEST(ServerApi, ASecondServerOnTheSameDataFolderIsRefused) {
   Platform p;
   const CommandResult second = run_skinmap({"serve", "--data", p.data().string(), "--port", "0"});

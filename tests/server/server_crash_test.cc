@@ -25,6 +25,40 @@ std::size_t files_in(const fs::path& dir) {
   return n;
 }
 
+// The state a SIGKILL between accept_upload and enqueue leaves (an accepted upload that
+// asked for a job, and no job): made by accepting an upload that asked for none and then
+// setting its then_queue while the server is down, since no request can stop the
+// process between those two statements.
+TEST(ServerCrash, AnAcceptedUploadLeftWithoutItsJobGetsItAtTheNextStart) {
+  Platform p;
+  const nlohmann::json uploaded = p.upload_session(p.token_a, "P");
+  ASSERT_TRUE(uploaded["job"].is_null());
+  const std::int64_t session_id = uploaded["session"]["id"];
+  p.server().kill_hard();
+  {
+    storage::Database db(p.data() / "skinmap.db");
+    db.exec("UPDATE uploads SET then_queue = 'reconstruct' WHERE id = " + std::to_string(uploaded["upload"]["id"].get<long>()));
+  }
+  p.restart();
+  const HttpReply list =
+      p.http().request("GET", "/api/v1/jobs?session_id=" + std::to_string(session_id), "", bearer(p.token_a));
+  ASSERT_EQ(list.status, 200) << list.body;
+  ASSERT_EQ(list.json()["jobs"].size(), 1u) << list.body;
+  const std::int64_t job_id = list.json()["jobs"][0]["id"];
+  EXPECT_EQ(list.json()["jobs"][0]["kind"], "reconstruct");
+  EXPECT_EQ(p.wait_for_job(p.token_a, job_id, 120)["state"], "succeeded");
+  EXPECT_NE(p.server().stderr_text().find("serve.queued_missing_job"), std::string::npos) << p.server().stderr_text();
+  // Queued once: a second restart adds nothing.
+  p.server().terminate();
+  p.restart();
+  EXPECT_EQ(p.http()
+                .request("GET", "/api/v1/jobs?session_id=" + std::to_string(session_id), "", bearer(p.token_a))
+                .json()["jobs"]
+                .size(),
+            1u);
+  EXPECT_EQ(integrity(p.data()), "ok");
+}
+
 TEST(ServerCrash, AnUploadKilledMidChunkResumesFromWhatReachedTheDisk) {
   Platform p;
   const std::string& bytes = simulated_bundle().bytes;

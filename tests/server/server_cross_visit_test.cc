@@ -8,6 +8,7 @@
 
 #include "engine/geometry/rigid3.h"
 #include "engine/io/archive_write.h"
+#include "engine/io/metaimage.h"
 #include "storage/sha256.h"
 #include "tests/server/platform_fixture.h"
 #include "tests/tools/run_command.h"
@@ -145,6 +146,41 @@ TEST(ServerCrossVisit, ASecondVisitIsAlignedToTheFirstVisitsSkinMap) {
               in_first.size(), worst);
   EXPECT_EQ(in_first.size(), slam2.size());
   EXPECT_LT(worst, 2.0);
+
+  // The second visit's volume in the first visit's frame: the same voxels, placed by the
+  // stored transform exactly, and so where the truth puts them up to the transform's error.
+  ASSERT_TRUE(a2.count("first_visit_volume.mha") && a2.count("volume.mha"));
+  TempDir vols("skinmap-cross-visit-volumes");
+  auto download = [&](const nlohmann::json& artifact, const std::string& name) {
+    write_text_file(vols / name, get(p, p.token_a, "/api/v1/artifacts/" + std::to_string(artifact["id"].get<long>()) + "/content"));
+    return read_volume_mha(vols / name);
+  };
+  const Volume8 own_volume = download(a2.at("volume.mha"), "own.mha");
+  const Volume8 first_frame_volume = download(a2.at("first_visit_volume.mha"), "first.mha");
+  EXPECT_EQ(first_frame_volume.voxels, own_volume.voxels);
+  auto voxel_world = [](const Volume8& v, const Eigen::Vector3d& ijk) {
+    const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> d(v.direction.data());
+    return Eigen::Vector3d(Eigen::Vector3d(v.offset.data()) +
+                           d * Eigen::Vector3d(ijk.x() * v.spacing[0], ijk.y() * v.spacing[1], ijk.z() * v.spacing[2]));
+  };
+  double exact = 0.0, vs_truth = 0.0;
+  for (const Eigen::Vector3d& corner : {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(own_volume.dims[0] - 1, own_volume.dims[1] - 1, own_volume.dims[2] - 1),
+                                      Eigen::Vector3d(own_volume.dims[0] / 2, own_volume.dims[1] / 2, own_volume.dims[2] / 2)}) {
+    const Eigen::Vector3d own_point = voxel_world(own_volume, corner);
+    const Eigen::Vector3d placed = voxel_world(first_frame_volume, corner);
+    exact = std::max(exact, (placed - stored * own_point).norm());
+    vs_truth = std::max(vs_truth, (placed - truth * own_point).norm());
+  }
+  std::printf("first-visit-frame volume: voxels placed %.2g mm from the stored transform, %.3f mm from the truth\n", exact,
+              vs_truth);
+  EXPECT_LT(exact, 1e-6);
+  // The transform's error at the volume: its translation error plus the rotation error over
+  // the volume's reach from the origin of the frame.
+  const double reach = (voxel_world(own_volume, Eigen::Vector3d(own_volume.dims[0], own_volume.dims[1], own_volume.dims[2])) -
+                        Eigen::Vector3d(own_volume.offset.data())).norm() +
+                       Eigen::Vector3d(own_volume.offset.data()).norm();
+  EXPECT_LT(vs_truth, dt + reach * dr * M_PI / 180.0 + 1e-6);
+  EXPECT_LT(vs_truth, 3.0);
 
   // Another clinic sees none of it.
   get(p, p.token_b, "/api/v1/patients/" + std::to_string(patient) + "/skin-maps", 404);

@@ -140,7 +140,7 @@ TEST(ServerJobs, AnUploadedSessionIsReconstructedWithProgressPushedOverWebSocket
   EXPECT_EQ(p.http().request("GET", "/api/v1/artifacts/" + volume_id + "/reslice?center=0,0,0", "", bearer(p.token_a)).status,
             400);
 
-  const std::string metrics = get(p, p.token_a, "/api/v1/metrics");
+  const std::string metrics = get(p, add_clinic(p.data(), "Operator", "metrics"), "/api/v1/metrics");
   EXPECT_NE(metrics.find("skinmap_reslice_cache_total{result=\"hit\"} 1"), std::string::npos) << metrics;
   EXPECT_NE(metrics.find("skinmap_jobs{state=\"succeeded\"} 1"), std::string::npos);
 }

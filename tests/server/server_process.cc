@@ -81,8 +81,8 @@ std::string ServerProcess::stderr_text() const {
   return std::filesystem::exists(err_path_, ec) ? read_text_file(err_path_) : "";
 }
 
-std::string add_clinic(const std::filesystem::path& data_dir, const std::string& name) {
-  const CommandResult r = run_skinmap({"clinic", "add", name, "--data", data_dir.string()});
+std::string add_clinic(const std::filesystem::path& data_dir, const std::string& name, const std::string& scopes) {
+  const CommandResult r = run_skinmap({"clinic", "add", name, "--data", data_dir.string(), "--scopes", scopes});
   if (r.exit_code != 0) throw std::runtime_error("clinic add failed: " + r.err);
   std::string token = r.out;
   while (!token.empty() && (token.back() == '\n' || token.back() == '\r')) token.pop_back();

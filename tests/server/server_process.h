@@ -37,6 +37,7 @@ class ServerProcess {
 };
 
 // `skinmap clinic add NAME --data DIR`: the token it prints.
-std::string add_clinic(const std::filesystem::path& data_dir, const std::string& name);
+std::string add_clinic(const std::filesystem::path& data_dir, const std::string& name,
+                       const std::string& scopes = "read write");
 
 }  // namespace skinmap::testing

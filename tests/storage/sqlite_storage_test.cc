@@ -126,5 +126,25 @@ TEST(SqliteStorage, AnAcceptedUploadBecomesASessionReferringToItsBlob) {
   EXPECT_EQ(store.storage->list_sessions(a.id, v.id).size(), 1u);
 }
 
+TEST(SqliteStorage, AnAcceptedUploadWhoseJobWasNeverQueuedIsListedUntilItHasOne) {
+  testing::TempDir dir;
+  EmbeddedStore store = open_embedded_store(dir.path());
+  const Clinic a = store.storage->create_clinic("A");
+  const Patient p = store.storage->create_patient(a.id, "X");
+  const Visit v = store.storage->create_visit(a.id, p.id, "", std::nullopt);
+  const BlobRef blob = store.blobs->put_bytes("bundle bytes");
+  const Upload asked = store.storage->create_upload(a.id, {v.id, blob.size, blob.hash, "a.tar", "reconstruct"});
+  const Upload plain = store.storage->create_upload(a.id, {v.id, blob.size, blob.hash, "b.tar", std::nullopt});
+  const SessionRecord s = store.storage->accept_upload(asked.id, blob, "{}", 3);
+  store.storage->accept_upload(plain.id, blob, "{}", 3);  // asked for no job: never listed
+  const auto awaiting = store.storage->sessions_awaiting_job();
+  ASSERT_EQ(awaiting.size(), 1u);
+  EXPECT_EQ(awaiting[0].session_id, s.id);
+  EXPECT_EQ(awaiting[0].clinic_id, a.id);
+  EXPECT_EQ(awaiting[0].kind, "reconstruct");
+  store.jobs->enqueue(a.id, s.id, "reconstruct", "{}");
+  EXPECT_TRUE(store.storage->sessions_awaiting_job().empty());
+}
+
 }  // namespace
 }  // namespace skinmap::storage

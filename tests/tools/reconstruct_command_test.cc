@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <fstream>
+
 #include <nlohmann/json.hpp>
 
 #include "engine/io/metaimage.h"
@@ -77,13 +79,48 @@ TEST(SkinmapCli, RelocalizeExplainsAMissingMap) {
   EXPECT_FALSE(std::filesystem::exists(dir / "o/poses.json"));
 }
 
-TEST(SkinmapCli, ReconstructRefusesFusionUntilItExists) {
-  SKINMAP_REQUIRE_SHARED_DATA(session, "sessions/plane-natural-linear");
+// A short simulated lower-leg sweep: fusion refines the SLAM poses, keeps every frame,
+// and reports each fused pose's uncertainty and the fusion's own figures.
+TEST(SkinmapCli, ReconstructWithFusionReportsFusedPosesAndTheirUncertainty) {
   testing::TempDir dir;
-  const auto fused = testing::run_skinmap({"reconstruct", session.string(), "--out", (dir / "o").string(), "--fusion", "on"});
-  EXPECT_EQ(fused.exit_code, 2);
-  EXPECT_NE(fused.err.find("--fusion off"), std::string::npos) << fused.err;
-  EXPECT_FALSE(std::filesystem::exists(dir / "o/poses.json"));
+  const auto simulated = testing::run_skinmap({"simulate", "--out", (dir / "s").string(), "--surface", "cylinder",
+                                               "--length-mm", "14", "--seed", "3"});
+  ASSERT_EQ(simulated.exit_code, 0) << simulated.out << simulated.err;
+  const auto fused = testing::run_skinmap(
+      {"--json", "reconstruct", (dir / "s").string(), "--out", (dir / "o").string(), "--fusion", "on"});
+  ASSERT_EQ(fused.exit_code, 0) << fused.out << fused.err;
+  std::string last = fused.out.substr(0, fused.out.find_last_not_of('\n') + 1);
+  last = last.substr(last.rfind('\n') + 1);
+  const auto result = nlohmann::json::parse(last);
+  ASSERT_TRUE(result.contains("fused")) << last;
+  const PosesFile poses = read_poses_file(dir / "o/poses.json");
+  EXPECT_EQ(poses.scale, PoseScale::kMetric);
+  std::size_t tracked = 0;
+  for (const auto& f : poses.frames) tracked += f.tracked ? 1 : 0;
+  EXPECT_EQ(result["tracked"].get<std::size_t>(), tracked);
+  const nlohmann::json report = nlohmann::json::parse(std::ifstream(dir / "o/report.json"));
+  const nlohmann::json& fusion = report["fusion"];
+  ASSERT_TRUE(fusion["enabled"].get<bool>()) << fusion.dump();
+  EXPECT_EQ(fusion["skipped"], "");
+  EXPECT_EQ(fusion["fused"], result["fused"]);
+  EXPECT_GT(fusion["fused"].get<int>(), 0) << fusion.dump();
+  EXPECT_EQ(fusion["fused"].get<std::size_t>() + fusion["kept_camera_only"].get<std::size_t>(), tracked);
+  EXPECT_GT(fusion["ultrasound_grey"].get<double>(), 0.5);
+  EXPECT_GT(fusion["prior_translation_mm"].get<double>(), 0.0);
+  int fused_entries = 0;
+  for (const auto& u : report["pose_uncertainty"]) {
+    ASSERT_TRUE(u.contains("fused"));
+    fused_entries += u["fused"].get<bool>() ? 1 : 0;
+    EXPECT_GT(u["translation_mm"].get<double>(), 0.0);
+    EXPECT_LT(u["translation_mm"].get<double>(), 1.0);
+  }
+  EXPECT_EQ(fused_entries, fusion["fused"].get<int>());
+  // Planar tracking has no map to fuse against: a clear refusal, nothing written.
+  const auto planar = testing::run_skinmap({"reconstruct", (dir / "s").string(), "--out", (dir / "p").string(),
+                                            "--method", "planar", "--fusion", "on"});
+  EXPECT_EQ(planar.exit_code, 2);
+  EXPECT_NE(planar.err.find("--method auto or slam"), std::string::npos) << planar.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "p/poses.json"));
 }
 
 }  // namespace

@@ -16,7 +16,8 @@ TEST(SkinmapSimulate, HelpStatesMemory) {
   EXPECT_NE(r.out.find("Memory"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("--visit"), std::string::npos) << r.out;
   for (const char* realism : {"--gel-drift", "--gel-renewal-s", "--skin-motion-mm", "--focus-breathing-mm",
-                              "--led-beam", "--scattering-mm", "--surface-reflectance"}) {
+                              "--led-beam", "--scattering-mm", "--surface-reflectance", "--probe-moves-hairs",
+                              "--threads", "--rolling-shutter-ms"}) {
     EXPECT_NE(r.out.find(realism), std::string::npos) << realism;
   }
 }
@@ -47,6 +48,9 @@ TEST(SkinmapSimulate, BadOptionsAreUsageErrors) {
   EXPECT_EQ(drift.exit_code, 2);
   EXPECT_NE(drift.err.find("camera.gel_drift"), std::string::npos) << drift.err;
   EXPECT_EQ(run_skinmap({"simulate", "--out", (dir / "s").string(), "--texture", "/no/such.png"}).exit_code, 2);
+  const auto threads = run_skinmap({"simulate", "--out", (dir / "s").string(), "--threads", "-1"});
+  EXPECT_EQ(threads.exit_code, 2);
+  EXPECT_NE(threads.err.find("threads"), std::string::npos) << threads.err;
 }
 
 TEST(SkinmapSimulate, JsonModePrintsAResult) {

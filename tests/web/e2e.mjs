@@ -32,10 +32,14 @@ let passed = 0, failed = 0;
 function check(cond, what) {
   if (cond) { passed++; log(`ok: ${what}`); } else { failed++; log(`FAILED: ${what}`); throw new Error(what); }
 }
+// A failure that leaves the page usable: counted (the test fails), and the rest still runs.
+function checkAndGoOn(cond, what) {
+  if (cond) { passed++; log(`ok: ${what}`); } else { failed++; log(`FAILED: ${what}`); }
+}
 
 async function makeBundle(name, visit) {
   const dir = path.join(work, name);
-  await run(skinmap, ['simulate', '--out', dir, '--length-mm', '10', '--seed', '1', '--visit', String(visit)]);
+  await run(skinmap, ['simulate', '--out', dir, '--length-mm', '10', '--seed', '2', '--visit', String(visit)]);
   const tar = path.join(work, `${name}.tar.gz`);
   await run('tar', ['czf', tar, '-C', dir, '.']);
   return tar;
@@ -112,6 +116,14 @@ try {
   page = await context.newPage();
   const consoleErrors = [];
   page.on('pageerror', (e) => consoleErrors.push(String(e)));
+  // What arrives over the page's WebSockets, seen by the browser itself (not by the page's code).
+  const wsFrames = { opened: [], byType: {} };
+  page.on('websocket', (ws) => {
+    wsFrames.opened.push(ws.url());
+    ws.on('framereceived', (f) => {
+      try { const t = JSON.parse(f.payload).type; wsFrames.byType[t] = (wsFrames.byType[t] || 0) + 1; } catch { /* not JSON */ }
+    });
+  });
 
   // Sign-in.
   await page.goto(server.url);
@@ -147,21 +159,39 @@ try {
   check((await page.textContent('#upload-percent')).startsWith('100 %'), 'the progress bar reached 100 % before validation');
   await page.screenshot({ path: path.join(artifacts, '01-upload-rejected.png'), fullPage: true });
 
-  // The good bundle, with its second chunk's connection dropped once: the client asks the
-  // server for the offset and resumes; then the job page follows the job live.
-  let dropped = 0, puts = 0;
+  // The good bundle: its second chunk's connection drops once (the client asks the server
+  // for the offset and resumes), then every PUT from 2 MiB on fails until the page is
+  // reloaded, as if the laptop lost its network and the user reloaded; picking the same
+  // file again must resume from what the server holds, not from 0.
+  const MiB = 1 << 20;
+  let dropped = 0, cut = 0, puts = 0, reloaded = false;
+  const offsetsAfterReload = [];
   await page.route('**/api/v1/uploads/*', async (route) => {
     const req = route.request();
-    if (req.method() === 'PUT') puts++;
-    if (req.method() === 'PUT' && req.headers()['upload-offset'] !== '0' && dropped === 0) { dropped++; return route.abort('connectionreset'); }
+    if (req.method() !== 'PUT') return route.continue();
+    puts++;
+    const offset = Number(req.headers()['upload-offset']);
+    if (reloaded) { offsetsAfterReload.push(offset); return route.continue(); }
+    if (offset > 0 && dropped === 0) { dropped++; return route.abort('connectionreset'); }
+    if (offset >= 2 * MiB) { cut++; return route.abort('connectionreset'); }
     return route.continue();
   });
+  await page.setInputFiles('#bundle', good1);
+  await page.click('text=Upload and reconstruct');
+  for (const end = Date.now() + 60000; cut < 1; await page.waitForTimeout(100)) if (Date.now() > end) throw new Error('the upload never reached 2 MiB');
+  const uploadId = Number(await page.evaluate(() => Object.entries(localStorage).find(([k]) => k.startsWith('skinmap.upload.'))[1]));
+  const held = (await (await fetch(`${server.url}api/v1/uploads/${uploadId}`, { headers: { Authorization: `Bearer ${token}` } })).json()).offset;
+  reloaded = true;
+  await page.reload();
+  await page.getByRole('heading', { name: 'Visit 1 — baseline' }).waitFor();
   await page.setInputFiles('#bundle', good1);
   await page.click('text=Upload and reconstruct');
   await page.waitForURL(/#\/jobs\/\d+$/, { timeout: 60000 });
   await page.unroute('**/api/v1/uploads/*');
   const job1 = Number(page.url().match(/jobs\/(\d+)/)[1]);
   check(job1 > 0 && dropped === 1, `upload of ${fs.statSync(good1).size} bytes in ${puts} PUTs survived a dropped chunk; reconstruction job #${job1} opened`);
+  check(held >= 2 * MiB && offsetsAfterReload[0] === held && !offsetsAfterReload.includes(0),
+    `after a page reload the upload resumed at byte ${offsetsAfterReload[0]} (the server held ${held}), PUTs after the reload at ${offsetsAfterReload.join(', ')}`);
 
   const seen = new Set();
   const deadline = Date.now() + 300000;
@@ -174,7 +204,11 @@ try {
     await page.waitForTimeout(300);
   }
   check(seen.size >= 2, `the job page showed ${seen.size} progress stages live: ${[...seen].join(' | ')}`);
-  log(`job transport: ${await page.textContent('#job-transport')}`);
+  const transport = await page.evaluate(() => ({ ...document.querySelector('#job-transport').dataset, text: document.querySelector('#job-transport').textContent }));
+  check(transport.mode === 'websocket' && Number(transport.wsUpdates) >= 2 && Number(transport.polls) === 0,
+    `the job page was fed over the WebSocket: "${transport.text}", ${transport.wsUpdates} WebSocket updates, ${transport.polls} polls`);
+  check(wsFrames.opened.some((u) => /\/api\/v1\/ws\?ticket=smt_[0-9a-f]{64}$/.test(u)) && (wsFrames.byType['job.progress'] || 0) >= 1 && (wsFrames.byType['job.state'] || 0) >= 1,
+    `the browser opened ${wsFrames.opened.length} WebSocket(s) with a ticket and received ${JSON.stringify(wsFrames.byType)}`);
   // Visit 2 through the API once visit 1 has its skin map, so its reconstruction also
   // relocalizes it in visit 1 (the server records the visit transform).
   const authJson = { Authorization: `Bearer ${token}`, 'Content-Type': 'application/json' };
@@ -201,7 +235,7 @@ try {
   const v2 = await pixels(page, '#view3d', '04-view3d-rotated');
   check(meanDiff(v1, v2) > 1, `dragging rotates the scene (mean thumbnail change ${meanDiff(v1, v2).toFixed(2)} grey levels)`);
   await page.focus('#view3d');
-  for (let i = 0; i < 4; i++) await page.keyboard.press('ArrowLeft');
+  for (let i = 0; i < 8; i++) await page.keyboard.press('ArrowLeft');  // 4 moved a sparse scene by under 1 grey level once
   await page.waitForTimeout(300);
   const v3 = await pixels(page, '#view3d', '05-view3d-keyboard');
   check(meanDiff(v2, v3) > 1, `arrow keys orbit the camera (change ${meanDiff(v2, v3).toFixed(2)})`);
@@ -270,11 +304,15 @@ try {
   const c0 = await pixels(page, '#compare-canvas-0', '12-compare-visit1');
   const c1 = await pixels(page, '#compare-canvas-1', '13-compare-visit2');
   check(c0.nonBlank > 0.02 && c1.nonBlank > 0.02, `both visits show a reslice (${(100 * c0.nonBlank).toFixed(1)} %, ${(100 * c1.nonBlank).toFixed(1)} %)`);
-  log(`job #${job2.id} artifacts: ${(await (await fetch(`${server.url}api/v1/jobs/${job2.id}/artifacts`, auth)).json()).artifacts.map((a) => a.name).join(', ')}`);
+  const names2 = (await (await fetch(`${server.url}api/v1/jobs/${job2.id}/artifacts`, auth)).json()).artifacts.map((a) => a.name);
+  log(`job #${job2.id} artifacts: ${names2.join(', ')}`);
   const note = await page.textContent('#compare-note');
   const { visit_transforms: transforms } = await (await fetch(`${server.url}api/v1/patients/${visit2.patient_id}/skin-maps`, auth)).json();
-  check(transforms.length ? note.startsWith('The plane is carried into visit 2') : note.startsWith('No relocalization'),
-    `the comparison says how the plane is shared (${transforms.length} visit transform(s) stored): "${note}"`);
+  // Both simulated visits carry the scale marker, so visit 2 is relocalized in visit 1's
+  // skin map and its volume is stored in visit 1's frame too: one plane through both.
+  checkAndGoOn(transforms.length === 1 && names2.includes('first_visit_volume.mha') && note.startsWith("Visit 2's volume is shown in visit 1's frame"),
+    `the comparison goes through the stored visit transform (${transforms.length} stored, residual ${transforms.length ? transforms[0].residual_mm.toFixed(2) : '-'} mm): "${note}"`);
+  log(`visit 1 vs visit 2 on the shared plane: mean thumbnail difference ${meanDiff(c0, c1).toFixed(2)} grey levels`);
   const gens = async () => Promise.all([0, 1].map(async (i) => Number(await page.getAttribute(`#compare-canvas-${i}`, 'data-generation'))));
   const before = await gens();
   await page.focus('#compare-canvas-0');
@@ -298,6 +336,15 @@ try {
   await page.screenshot({ path: path.join(artifacts, '16-job-retried.png'), fullPage: true });
   await page.click('#job-cancel');
   await page.locator('#job-retry').waitFor({ timeout: 120000 });
+  // A job that fails for real: relocalizing the first visit, which has no earlier visit's map.
+  const doomed = await (await fetch(`${server.url}api/v1/jobs`, { method: 'POST', headers: { ...auth.headers, 'Content-Type': 'application/json' },
+    body: JSON.stringify({ session_id: (await (await fetch(`${server.url}api/v1/jobs/${job1}`, auth)).json()).session_id, kind: 'relocalize' }) })).json();
+  await page.goto(`${server.url}#/jobs/${doomed.id}`);
+  await page.locator('#job-error p.error').waitFor({ timeout: 120000 });
+  const failedText = await page.textContent('#job-error');
+  check(/failed/.test(await page.textContent('#job-state')) && /no earlier visit with a skin map/.test(failedText) && await page.locator('#job-retry').isVisible(),
+    `a failed job shows its error in words: "${failedText}"`);
+  await page.screenshot({ path: path.join(artifacts, '17-job-failed.png'), fullPage: true });
   check(consoleErrors.length === 0, `no uncaught page errors${consoleErrors.length ? `: ${consoleErrors.join('; ')}` : ''}`);
 } catch (e) {
   if (!failed) failed++;

@@ -34,8 +34,12 @@ int run_clinic_add(const ClinicCommandOptions& options, const GlobalOptions& glo
   if (options.name.empty() || options.name.size() > 200) {
     throw Error(ErrorKind::kInvalidArgument, "clinic add", "NAME", "must be 1 to 200 characters");
   }
-  if (options.scopes != "read" && options.scopes != "read write") {
-    throw Error(ErrorKind::kInvalidArgument, "clinic add", "--scopes", "must be \"read\" or \"read write\"");
+  // "metrics" reads the server-wide counters, so it goes to an operator's token (e.g.
+  // `clinic add ops --scopes metrics`), never by default to a clinic's staff.
+  if (options.scopes != "read" && options.scopes != "read write" && options.scopes != "metrics" &&
+      options.scopes != "read metrics" && options.scopes != "read write metrics") {
+    throw Error(ErrorKind::kInvalidArgument, "clinic add", "--scopes",
+                "must be \"read\", \"read write\", \"metrics\", \"read metrics\" or \"read write metrics\"");
   }
   storage::EmbeddedStore store = storage::open_embedded_store(options.data);
   for (const auto& m : store.applied_migrations()) {
@@ -71,7 +75,7 @@ CommandRunner add_clinic_command(CLI::App& app, const GlobalOptions& global) {
   add->footer("The token is printed once on stdout; the database keeps only its SHA-256.");
   add->add_option("NAME", options->name, "Clinic name")->required();
   add->add_option("--data", options->data, "Data folder of skinmap serve")->capture_default_str();
-  add->add_option("--scopes", options->scopes, "\"read write\" or \"read\"")->capture_default_str();
+  add->add_option("--scopes", options->scopes, "\"read write\", \"read\", \"metrics\" (server-wide /api/v1/metrics) or combinations")->capture_default_str();
   add->add_option("--expires-days", options->expires_days, "Token lifetime in days (0: no expiry)")
       ->check(CLI::Range(0, 3650))
       ->capture_default_str();

@@ -1,5 +1,5 @@
-// skinmap reconstruct BUNDLE --out DIR [--method auto|planar|slam]: probe poses for
-// every frame, and the spec's outputs.
+// skinmap reconstruct BUNDLE --out DIR [--method auto|planar|slam] [--fusion on|off]:
+// probe poses for every frame, and the spec's outputs.
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
@@ -29,9 +29,10 @@ int run_reconstruct(ReconstructCommandOptions& options, const GlobalOptions& glo
   TerminalProgress sink(choose_progress_style(global.json, global.quiet));
   CancelToken cancel;
   Progress progress(&sink, &cancel);
-  if (options.fusion == "on") {
+  options.reconstruction.fusion = options.fusion == "on";
+  if (options.reconstruction.fusion && options.method == "planar") {
     throw Error(ErrorKind::kInvalidArgument, "reconstruct", "--fusion on",
-                "Bayesian pose fusion is not in this build yet (issue 6); use --fusion off");
+                "pose fusion refines skin SLAM poses; use --method auto or slam with --fusion on");
   }
   options.reconstruction.method = options.method == "planar" ? ReconstructionMethod::kPlanar
                                   : options.method == "slam" ? ReconstructionMethod::kSlam
@@ -44,16 +45,27 @@ int run_reconstruct(ReconstructCommandOptions& options, const GlobalOptions& glo
   options.reconstruction.slam.loop_closure.enabled = options.loop_closure;
   SessionBundle bundle = SessionBundle::open(options.bundle, {}, progress);
   const ReconstructionSummary summary = reconstruct_session(bundle, options.reconstruction, options.out, progress);
+  const nlohmann::json* fusion = nullptr;
+  if (auto it = summary.report.extra.find("fusion"); it != summary.report.extra.end() && it->value("enabled", false)) {
+    fusion = &*it;
+  }
   if (global.json) {
-    print_json_line({{"type", "result"}, {"command", "reconstruct"}, {"out", options.out}, {"method", summary.method},
-                     {"frames", summary.frames}, {"tracked", summary.tracked},
-                     {"scale", summary.metric ? "metric" : "arbitrary"}});
+    nlohmann::json result = {{"type", "result"}, {"command", "reconstruct"}, {"out", options.out}, {"method", summary.method},
+                             {"frames", summary.frames}, {"tracked", summary.tracked},
+                             {"scale", summary.metric ? "metric" : "arbitrary"}};
+    if (fusion) result["fused"] = (*fusion)["fused"];
+    print_json_line(result);
   } else {
     const bool slam = summary.method == "slam";
     std::printf("%s: %zu of %zu frames tracked (%s method, %s scale); wrote poses.json, report.json%s%s\n",
                 options.out.c_str(), summary.tracked, summary.frames, summary.method.c_str(),
                 summary.metric ? "metric" : "arbitrary", summary.tracked > 0 ? ", volume.mha" : "",
                 slam && summary.tracked > 0 ? ", skin_map.bin" : "");
+    if (fusion) {
+      const std::string skipped = (*fusion)["skipped"].get<std::string>();
+      std::printf("pose fusion: %d frames fused, %d kept camera-only%s%s\n", (*fusion)["fused"].get<int>(),
+                  (*fusion)["kept_camera_only"].get<int>(), skipped.empty() ? "" : "; skipped: ", skipped.c_str());
+    }
   }
   return summary.tracked > 0 ? kExitOk : kExitFailure;
 }
@@ -68,7 +80,10 @@ CommandRunner add_reconstruct_command(CLI::App& app, const GlobalOptions& global
       "localised) and DIR/report.json (per-frame matches, inliers, errors, stage times).\n"
       "Skin SLAM (auto, slam) also writes DIR/skin_map.bin for `skinmap relocalize`; planar assumes\n"
       "near-planar skin. The scale is metric when the session has a marker block and the marker is\n"
-      "found in views with enough parallax, arbitrary otherwise.");
+      "found in views with enough parallax, arbitrary otherwise.\n"
+      "--fusion on refines each SLAM pose with a constant-velocity prior and the regularity of\n"
+      "consecutive ultrasound images (thesis 2.3; metric sessions only); a pose is kept camera-only\n"
+      "where the fused one would leave the camera's covariance. report.json then has a fusion block.");
   cmd->add_option("BUNDLE", options->bundle, "Session folder, or a .tar, .tar.gz or .zip of one")->required();
   cmd->add_option("--out", options->out, "Output folder")->required();
   cmd->add_option("--method", options->method, "auto, planar or slam")
@@ -76,6 +91,18 @@ CommandRunner add_reconstruct_command(CLI::App& app, const GlobalOptions& global
       ->capture_default_str();
   cmd->add_option("--fusion", options->fusion, "Bayesian pose fusion: on or off")
       ->check(CLI::IsMember({"on", "off"}))
+      ->capture_default_str();
+  cmd->add_option("--fusion-prior-mm", options->reconstruction.fusion_options.prior_translation_mm,
+                  "Fusion: 1-sigma of the frame-to-frame change of translation, mm (0: measured on the session)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd->add_option("--fusion-prior-deg", options->reconstruction.fusion_options.prior_rotation_deg,
+                  "Fusion: 1-sigma of the frame-to-frame change of rotation, deg (0: measured)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd->add_option("--fusion-us-grey", options->reconstruction.fusion_options.ultrasound_grey,
+                  "Fusion: scale of the ultrasound intensity differences, grey levels (0: measured)")
+      ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   cmd->add_option("--grey", options->grey, "Grey channel for features: Y I Q R G B H S V")
       ->check([](const std::string& v) { return grey_channel_from_string(v) ? "" : "unknown channel " + v; })

@@ -69,6 +69,7 @@ CommandRunner add_serve_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--rate", options->server.rate_per_s, "Requests per second per token")->capture_default_str();
   cmd->add_option("--burst", options->server.rate_burst, "Request burst per token")->capture_default_str();
   cmd->add_option("--timeout-s", options->server.request_timeout_s, "Idle and per-read time-out")->capture_default_str();
+  cmd->add_option("--ws-ticket-ttl-s", options->server.ws_ticket_ttl_s, "Lifetime of a WebSocket ticket (s)")->capture_default_str();
   cmd->add_option("--max-attempts", options->server.max_job_attempts, "Runs of a job interrupted by crashes")
       ->capture_default_str();
   cmd->add_flag("!--headers-only-check", options->server.decode_images_on_upload,

@@ -81,13 +81,19 @@ CommandRunner add_simulate_command(CLI::App& app, const GlobalOptions& global) {
       "the tissue moves (--skin-motion-mm), the focus breathes and with it the image scale\n"
       "(--focus-breathing-mm), the LED's beam moves with the probe (--led-beam); light\n"
       "scatters under the skin (--scattering-mm) and the stratum corneum veils the pigment\n"
-      "(--surface-reflectance). Set any to 0 to switch it off.\n"
+      "(--surface-reflectance). Set any to 0 to switch it off. --probe-moves-hairs: hairs under\n"
+      "the transducer face (8 mm x image width, plus 1.5 mm of gel pushed ahead) are dragged\n"
+      "with it and left lying straight along its travel, in skin coordinates; the camera sees\n"
+      "them moved where it passes over skin the transducer has crossed (off by default).\n"
       "Memory: the skin texture mip pyramid covers only the skin this visit's camera sees\n"
       "(the skin is defined by position, so visits still agree), about 8 bytes per texel:\n"
       "(length + 36 mm) x 34 mm / texel^2 for a linear path, ~20 MB at the default 80 mm\n"
       "and 0.04 mm; plus the phantom's two speckle tiles, a fixed 28 MB whatever the\n"
-      "length; plus the gel's periodic slope tile (6 MB); plus a few MB per frame in\n"
-      "flight. Building the texture needs about 10x its pyramid transiently.\n"
+      "length; plus the gel's periodic slope tile (6 MB); plus ~8 MB per rendering thread\n"
+      "and 1 MB per frame in flight (at most --threads + 1 frames are rendered ahead of the\n"
+      "one being written). Building the texture needs about 10x its pyramid transiently.\n"
+      "Speed: frames are rendered in parallel on --threads threads and written in order;\n"
+      "the files do not depend on the thread count.\n"
       "Exit code 0: written; 1: failure; 2: usage.");
   cmd->add_option("--out", a->out, "Output session folder")->required();
   cmd->add_flag("--overwrite", o.overwrite, "Replace a session already in --out");
@@ -100,6 +106,8 @@ CommandRunner add_simulate_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--texture-size-mm", o.texture.file_width_mm, "Physical width of a texture FILE")->capture_default_str();
   cmd->add_option("--tone", o.texture.tone, "Skin tone 1 (light) .. 4 (dark)")->capture_default_str();
   cmd->add_option("--hairs", o.texture.hairs_per_cm2, "Hairs per cm^2 (0: none)")->capture_default_str();
+  cmd->add_flag("--probe-moves-hairs", o.texture.probe_moves_hairs,
+                "Hairs touched by the transducer face are dragged flat along its travel (natural skin)");
   cmd->add_option("--texel-mm", o.texture.texel_mm, "Texture resolution")->capture_default_str();
   cmd->add_option("--path", a->path, "linear, tilt, rotation or freehand")->capture_default_str();
   cmd->add_option("--frames", o.path.frames, "Number of frames (0: from --length-mm)")->capture_default_str();
@@ -120,6 +128,9 @@ CommandRunner add_simulate_command(CLI::App& app, const GlobalOptions& global) {
       ->capture_default_str();
   cmd->add_option("--focus-breathing-mm", o.camera.focus_breathing_mm, "Focus hunting amplitude (0: fixed focus)")
       ->capture_default_str();
+  cmd->add_option("--rolling-shutter-ms", o.camera.rolling_shutter_ms,
+                  "Sensor row readout time, top to bottom (0: global shutter)")
+      ->capture_default_str();
   cmd->add_option("--led-beam", o.camera.led_beam_exponent, "LED beam cos^m exponent (0: uniform)")
       ->capture_default_str();
   cmd->add_option("--scattering-mm", o.texture.scattering_mm, "Subsurface diffusion length of red light")
@@ -127,6 +138,8 @@ CommandRunner add_simulate_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--surface-reflectance", o.texture.surface_reflectance, "Stratum corneum back-scatter")
       ->capture_default_str();
   cmd->add_option("--gain-db", o.ultrasound.gain_db, "Ultrasound gain")->capture_default_str();
+  cmd->add_option("--threads", o.threads, "Frames rendered at once (0: all hardware threads); output is the same")
+      ->capture_default_str();
   cmd->add_flag("--calibration", o.calibration, "Also write calibration/ checkerboard and single-wall recordings");
   cmd->add_flag("--no-marker", a->no_marker, "No scale marker (the session then has arbitrary scale)");
   cmd->add_option("--marker-mm", o.marker_size_mm, "Side of the marker's square")->capture_default_str();

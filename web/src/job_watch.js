@@ -1,7 +1,8 @@
-// Live job state: the WebSocket at /api/v1/ws when the server accepts it from a browser,
-// else polling GET /jobs/{id}. Browsers cannot set an Authorization header on a WebSocket
-// upgrade, and the server authenticates the upgrade only by that header, so today the
-// socket is refused and polling carries the updates.
+// Live job state over the WebSocket at /api/v1/ws. A browser cannot set Authorization on
+// a WebSocket, so the page first trades its token for a single-use ticket
+// (POST /api/v1/ws-tickets) and opens /api/v1/ws?ticket=... . Only when that fails (or the
+// socket drops) does it fall back to polling GET /jobs/{id}; onTransport says which one
+// carries the updates, and the counts land on the transport element for the tests.
 import { api } from './api.js';
 
 const FINAL = new Set(['succeeded', 'failed', 'cancelled']);
@@ -10,31 +11,62 @@ export function watchJob(jobId, onJob, onTransport = () => {}) {
   let stopped = false;
   let timer = null;
   let ws = null;
+  let polling = false;
+  const counts = { ws: 0, polls: 0 };
+  const report = (text, mode) => onTransport(text, mode, { ...counts });
   const poll = async () => {
     if (stopped) return;
     try {
       const job = await api.get(`/jobs/${jobId}`);
+      counts.polls += 1;
       onJob(job);
       timer = setTimeout(poll, FINAL.has(job.state) ? 3000 : 500);
     } catch (e) {
-      onTransport(`polling failed: ${e.message}; retrying`);
+      report(`polling failed: ${e.message}; retrying`, 'polling');
       timer = setTimeout(poll, 2000);
     }
   };
-  try {
-    const url = new URL('api/v1/ws', location.href);
-    url.protocol = url.protocol === 'https:' ? 'wss:' : 'ws:';
-    ws = new WebSocket(url);
-    let live = false;
-    ws.onmessage = (ev) => {
-      const msg = JSON.parse(ev.data);
-      if (msg.type === 'hello') { live = true; onTransport('live over WebSocket'); ws.send(JSON.stringify({ type: 'subscribe', job_id: jobId })); }
-      if (msg.job && msg.job.id === jobId) onJob(msg.job);
-    };
-    ws.onclose = () => { if (!stopped) { onTransport(live ? 'WebSocket closed; polling' : 'live by polling (WebSocket refused)'); poll(); } };
-  } catch {
+  const fallBack = (why) => {
+    if (stopped || polling) return;
+    polling = true;
+    report(`live by polling (${why})`, 'polling');
     poll();
-  }
+  };
+  const open = async () => {
+    let ticket;
+    try {
+      ticket = await api.post('/ws-tickets', {});
+    } catch (e) {
+      return fallBack(`no WebSocket ticket: ${e.message}`);
+    }
+    if (stopped) return;
+    const url = new URL(ticket.url.replace(/^\//, ''), document.baseURI);
+    url.protocol = url.protocol === 'https:' ? 'wss:' : 'ws:';
+    let live = false;
+    try {
+      ws = new WebSocket(url);
+    } catch (e) {
+      return fallBack(`WebSocket not available: ${e.message}`);
+    }
+    ws.onmessage = (ev) => {
+      let msg;
+      try { msg = JSON.parse(ev.data); } catch { return; }
+      if (msg.type === 'hello') {
+        live = true;
+        ws.send(JSON.stringify({ type: 'subscribe', job_id: jobId }));
+        report('live over WebSocket', 'websocket');
+      } else if (msg.job && msg.job.id === jobId) {
+        counts.ws += 1;
+        onJob(msg.job);
+        report(`live over WebSocket (${counts.ws} update${counts.ws === 1 ? '' : 's'})`, 'websocket');
+      } else if (msg.type === 'error') {
+        report(`WebSocket: ${msg.message}`, 'websocket');
+      }
+    };
+    ws.onclose = (ev) => fallBack(live ? `WebSocket closed (code ${ev.code})` : 'WebSocket refused');
+  };
+  report('connecting…', 'connecting');
+  open();
   return () => { stopped = true; clearTimeout(timer); if (ws) ws.close(); };
 }
 

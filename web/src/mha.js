@@ -63,9 +63,14 @@ export function downsample(vol, maxSide = 160) {
 }
 
 // Geometry from the header alone (fetched with a Range request): centre and extent in mm.
+// Voxel (i,j,k) lies at Offset + TransformMatrix (row-major) * (i sx, j sy, k sz), so a volume
+// re-expressed in another visit's frame (first_visit_volume.mha) has a rotated matrix.
 export function mhaGeometry(headerBuffer) {
   const { fields } = parseHeader(new Uint8Array(headerBuffer));
   const dims = nums(fields.DimSize || ''), spacing = nums(fields.ElementSpacing || '1 1 1'), origin = nums(fields.Offset || fields.Origin || '0 0 0');
-  const size = dims.map((d, i) => (d - 1) * spacing[i]);
-  return { dims, spacing, origin, size, center: origin.map((o, i) => o + size[i] / 2) };
+  const d = nums(fields.TransformMatrix || '1 0 0 0 1 0 0 0 1');
+  const size = dims.map((n, i) => (n - 1) * spacing[i]);
+  const half = size.map((s) => s / 2);
+  const center = [0, 1, 2].map((r) => origin[r] + d[3 * r] * half[0] + d[3 * r + 1] * half[1] + d[3 * r + 2] * half[2]);
+  return { dims, spacing, origin, direction: d, size, center };
 }

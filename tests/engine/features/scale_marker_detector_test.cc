@@ -2,12 +2,15 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <functional>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "engine/io/session_bundle.h"
+#include "engine/simulation/simulator.h"
 #include "tests/support/shared_data.h"
 
 namespace skinmap {
@@ -103,34 +106,216 @@ TEST(ScaleMarkerDetector, NoFalseDetectionsOnRealSkin) {
   EXPECT_EQ(detections, 0);
 }
 
-TEST(ScaleMarkerDetector, DrawnMarkerIsFoundWithSubPixelCorners) {
-  // A marker drawn at 8x resolution and averaged down: exact corners known to 1/8 px.
-  const int scale = 8;
-  cv::Mat big(480 * scale, 640 * scale, CV_8U, cv::Scalar(170));
-  const double side = 60.0, cx = 300.3, cy = 200.7, angle = 0.3;
-  auto corner = [&](double u, double v) {
-    return cv::Point(cvRound((cx + std::cos(angle) * u - std::sin(angle) * v) * scale + (scale - 1) / 2.0),
-                     cvRound((cy + std::sin(angle) * u + std::cos(angle) * v) * scale + (scale - 1) / 2.0));
-  };
-  auto square = [&](double u0, double v0, double half) {
-    std::vector<cv::Point> p = {corner(u0 - half, v0 - half), corner(u0 + half, v0 - half), corner(u0 + half, v0 + half),
-                                corner(u0 - half, v0 + half)};
-    cv::fillConvexPoly(big, p, cv::Scalar(30));
-  };
-  square(0, 0, side / 2);
-  for (const auto& [a, b] : {std::pair{-1, -1}, std::pair{1, -1}, std::pair{1, 1}, std::pair{-1, 1}}) {
-    square(a * side, b * side, side / 6);
+// A marker drawn at 8x resolution and averaged down, so its corners are known to 1/8 px,
+// with whatever else `extra` draws (in full-resolution pixel units) before the blur.
+struct DrawnMarker {
+  double side = 60.0, cx = 300.3, cy = 200.7, angle = 0.3;
+  std::array<Eigen::Vector2d, 4> corners() const {
+    std::array<Eigen::Vector2d, 4> c;
+    const double h = side / 2;
+    const std::array<std::pair<double, double>, 4> signs = {{{-h, -h}, {h, -h}, {h, h}, {-h, h}}};
+    for (std::size_t i = 0; i < 4; ++i) c[i] = point(signs[i].first, signs[i].second);
+    return c;
   }
-  cv::Mat grey;
-  cv::resize(big, grey, cv::Size(640, 480), 0, 0, cv::INTER_AREA);
-  cv::GaussianBlur(grey, grey, cv::Size(0, 0), 1.2);
-  const auto found = detect_scale_marker(grey, ScaleMarkerOptions{});
+  Eigen::Vector2d point(double u, double v) const {
+    return {cx + std::cos(angle) * u - std::sin(angle) * v, cy + std::sin(angle) * u + std::cos(angle) * v};
+  }
+  cv::Mat render(const std::function<void(cv::Mat&, int)>& extra = {}) const {
+    const int scale = 8;
+    cv::Mat big(480 * scale, 640 * scale, CV_8U, cv::Scalar(170));
+    auto at = [&](const Eigen::Vector2d& p) {
+      return cv::Point(cvRound(p.x() * scale + (scale - 1) / 2.0), cvRound(p.y() * scale + (scale - 1) / 2.0));
+    };
+    auto square = [&](double u0, double v0, double half) {
+      std::vector<cv::Point> p = {at(point(u0 - half, v0 - half)), at(point(u0 + half, v0 - half)),
+                                  at(point(u0 + half, v0 + half)), at(point(u0 - half, v0 + half))};
+      cv::fillConvexPoly(big, p, cv::Scalar(30));
+    };
+    square(0, 0, side / 2);
+    for (const auto& [a, b] : {std::pair{-1, -1}, std::pair{1, -1}, std::pair{1, 1}, std::pair{-1, 1}}) {
+      square(a * side, b * side, side / 6);
+    }
+    if (extra) extra(big, scale);
+    cv::Mat grey;
+    cv::resize(big, grey, cv::Size(640, 480), 0, 0, cv::INTER_AREA);
+    cv::GaussianBlur(grey, grey, cv::Size(0, 0), 1.2);
+    return grey;
+  }
+};
+
+// Largest corner distance under the best matching of corner orders (the marker's
+// order is a convention).
+double worst_corner_error(const std::array<Eigen::Vector2d, 4>& truth, const std::array<Eigen::Vector2d, 4>& found) {
+  double best = 1e9;
+  for (int reverse = 0; reverse < 2; ++reverse) {
+    for (int shift = 0; shift < 4; ++shift) {
+      double worst = 0.0;
+      for (int k = 0; k < 4; ++k) {
+        const int j = reverse ? (shift - k + 8) % 4 : (shift + k) % 4;
+        worst = std::max(worst, (truth[static_cast<std::size_t>(k)] - found[static_cast<std::size_t>(j)]).norm());
+      }
+      best = std::min(best, worst);
+    }
+  }
+  return best;
+}
+
+TEST(ScaleMarkerDetector, DrawnMarkerIsFoundWithSubPixelCorners) {
+  const DrawnMarker marker;
+  const auto found = detect_scale_marker(marker.render(), ScaleMarkerOptions{});
   ASSERT_TRUE(found);
   EXPECT_EQ(found->satellites_found, 4);
-  EXPECT_NEAR(found->side_px, side, 0.3);
-  EXPECT_NEAR(found->centre.x(), cx, 0.15);
-  EXPECT_NEAR(found->centre.y(), cy, 0.15);
+  EXPECT_NEAR(found->side_px, marker.side, 0.3);
+  EXPECT_NEAR(found->centre.x(), marker.cx, 0.15);
+  EXPECT_NEAR(found->centre.y(), marker.cy, 0.15);
+  EXPECT_LT(worst_corner_error(marker.corners(), found->corners), 0.3);
+  EXPECT_GT(found->edge_support, 0.9);
   EXPECT_GT(found->confidence, 0.8);
+}
+
+TEST(ScaleMarkerDetector, InkDotsTouchingTheSquareDoNotMoveItsCorners) {
+  // A tattoo's dots overlapping every side and one satellite merge with them in any
+  // ink mask; the sides between the dots still hold the square.
+  const DrawnMarker marker;
+  const cv::Mat grey = marker.render([&](cv::Mat& big, int scale) {
+    const double h = marker.side / 2;
+    for (const auto& [u, v] : {std::pair{-0.2 * h, -h - 3.0}, std::pair{h + 4.0, 0.4 * h}, std::pair{0.5 * h, h + 2.0},
+                               std::pair{-h - 3.5, -0.5 * h}, std::pair{marker.side + 8.0, marker.side}}) {
+      const Eigen::Vector2d p = marker.point(u, v);
+      cv::circle(big, cv::Point(cvRound(p.x() * scale), cvRound(p.y() * scale)), 6 * scale, cv::Scalar(30), cv::FILLED);
+    }
+  });
+  const auto found = detect_scale_marker(grey, ScaleMarkerOptions{});
+  ASSERT_TRUE(found);
+  const double error = worst_corner_error(marker.corners(), found->corners);
+  std::printf("[ measure ] worst corner error %.3f px, edge support %.2f, satellites %d\n", error, found->edge_support,
+              found->satellites_found);
+  EXPECT_LT(error, 0.35);
+  EXPECT_GE(found->satellites_found, 3);
+}
+
+TEST(ScaleMarkerDetector, GlintsOnTheEdgesDoNotBendTheSides) {
+  // Bright gel glints straddling two sides near their corners, and one inside.
+  const DrawnMarker marker;
+  const cv::Mat grey = marker.render([&](cv::Mat& big, int scale) {
+    const double h = marker.side / 2;
+    for (const auto& [u, v] : {std::pair{h - 4.0, -h}, std::pair{h, h - 5.0}, std::pair{-0.3 * h, 0.2 * h}}) {
+      const Eigen::Vector2d p = marker.point(u, v);
+      cv::circle(big, cv::Point(cvRound(p.x() * scale), cvRound(p.y() * scale)), 3 * scale, cv::Scalar(250), cv::FILLED);
+    }
+  });
+  const auto found = detect_scale_marker(grey, ScaleMarkerOptions{});
+  ASSERT_TRUE(found);
+  const double error = worst_corner_error(marker.corners(), found->corners);
+  std::printf("[ measure ] worst corner error %.3f px, edge support %.2f\n", error, found->edge_support);
+  EXPECT_LT(error, 0.35);
+}
+
+// Simulated frames against the marker's true corners projected through the true pose.
+struct SimulatedTally {
+  int whole = 0, hits = 0, false_detections = 0;
+  std::vector<double> errors;
+  double median() const {
+    std::vector<double> e = errors;
+    std::sort(e.begin(), e.end());
+    return e.empty() ? 0.0 : e[e.size() / 2];
+  }
+  double worst() const { return errors.empty() ? 0.0 : *std::max_element(errors.begin(), errors.end()); }
+};
+
+SimulatedTally detect_in_simulation(const sim::SimulationOptions& options, std::size_t frames) {
+  const sim::SimulatedScene scene(options);
+  const CameraModel& camera = scene.camera();
+  SimulatedTally tally;
+  const std::size_t stride = scene.marker() != nullptr ? 1 : scene.frame_count() / frames;
+  for (std::size_t k = 0; k < frames; ++k) {
+    const std::size_t i = k * stride;
+    const Rigid3 camera_from_world = scene.world_from_camera(i).inverse();
+    // The main square's corners; the whole marker is in view when every corner of
+    // every square is, with a margin.
+    bool whole = scene.marker() != nullptr, any = false;
+    std::array<Eigen::Vector2d, 4> corners;
+    if (scene.marker() != nullptr) {
+      const auto squares = scene.marker()->squares_uv();
+      for (std::size_t s = 0; s < squares.size(); ++s) {
+        for (std::size_t c = 0; c < 4; ++c) {
+          const auto px = camera.project(camera_from_world * scene.surface().point(squares[s][c].x(), squares[s][c].y()));
+          whole = whole && px && camera.in_image(*px, 3.0);
+          if (s == 0 && px) {
+            corners[c] = *px;
+            any = any || camera.in_image(*px, 0.0);
+          }
+        }
+      }
+    }
+    cv::Mat grey;
+    cv::cvtColor(scene.render_camera(i), grey, cv::COLOR_BGR2GRAY);
+    const auto found = detect_scale_marker(grey, ScaleMarkerOptions{});
+    if (whole) ++tally.whole;
+    if (!found) continue;
+    const double error = any ? worst_corner_error(corners, found->corners) : 1e9;
+    // A fifth of the side off is another square, not an inaccurate corner.
+    if (error > 0.2 * (corners[0] - corners[1]).norm()) {
+      ++tally.false_detections;
+    } else if (whole) {
+      ++tally.hits;
+      tally.errors.push_back(error);
+    }
+  }
+  return tally;
+}
+
+TEST(ScaleMarkerDetector, FindsTheMarkerInRealisticSimulatedFramesWithoutFalseDetections) {
+  // Realistic defaults: gel lumps refract the edges, glints cover parts of the ink, and
+  // focus breathing changes the image scale against the fixed K, so the ink lies a few
+  // pixels from the projected truth.
+  sim::SimulationOptions options;
+  options.seed = 12;
+  options.path.length_mm = 30.0;  // the marker is out of view after ~20 mm
+  const SimulatedTally tally = detect_in_simulation(options, 20);
+  std::printf("[ measure ] whole marker in %d frames, found in %d, false %d, worst corner error median %.2f max %.2f px\n",
+              tally.whole, tally.hits, tally.false_detections, tally.median(), tally.worst());
+  ASSERT_GE(tally.whole, 10);
+  EXPECT_GE(tally.hits, 0.8 * tally.whole);
+  EXPECT_EQ(tally.false_detections, 0);
+  EXPECT_LT(tally.worst(), 8.0);
+}
+
+TEST(ScaleMarkerDetector, CornersAreSubPixelWhereTheOpticsDoNotMoveTheInk) {
+  // The same session without gel refraction, focus breathing or tissue motion: what is
+  // left of the corner error is the detector's (and the lens blur's and noise's).
+  sim::SimulationOptions options;
+  options.seed = 12;
+  options.path.length_mm = 30.0;  // the marker is out of view after ~20 mm
+  options.camera.gel_thickness_mm = 0.0;
+  options.camera.focus_breathing_mm = 0.0;
+  options.camera.skin_motion_mm = 0.0;
+  const SimulatedTally tally = detect_in_simulation(options, 20);
+  std::printf("[ measure ] whole marker in %d frames, found in %d, false %d, worst corner error median %.2f max %.2f px\n",
+              tally.whole, tally.hits, tally.false_detections, tally.median(), tally.worst());
+  ASSERT_GE(tally.whole, 10);
+  EXPECT_GE(tally.hits, 0.85 * tally.whole);
+  EXPECT_EQ(tally.false_detections, 0);
+  EXPECT_LT(tally.median(), 1.0);
+  EXPECT_LT(tally.worst(), 1.5);
+}
+
+TEST(ScaleMarkerDetector, NoFalseDetectionsOnSimulatedPlainSkin) {
+  // Fair natural skin (hairs, furrows, glints) and a tattoo's dense dots, no marker (the
+  // bench covers every tone).
+  int detections = 0;
+  for (const auto& [kind, tone] : {std::pair{sim::TextureKind::kNatural, 1}, std::pair{sim::TextureKind::kArtificial, 2}}) {
+    sim::SimulationOptions options;
+    options.seed = 21;
+    options.marker = false;
+    options.texture.kind = kind;
+    options.texture.tone = tone;
+    options.path.type = sim::PathType::kFreehand;
+    options.texture.hairs_per_cm2 = 1.0;
+    options.path.length_mm = 30.0;
+    detections += detect_in_simulation(options, 6).false_detections;
+  }
+  EXPECT_EQ(detections, 0);
 }
 
 }  // namespace

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
+#include <iterator>
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/features2d.hpp>
@@ -47,6 +49,61 @@ TEST(Simulate, PlaneSessionWithCalibrationValidates) {
   EXPECT_TRUE(std::filesystem::exists(dir / "s/calibration/checkerboard/000002.png"));
   EXPECT_TRUE(std::filesystem::exists(dir / "s/calibration/single-wall/ultrasound/000002.png"));
   EXPECT_TRUE(std::filesystem::exists(dir / "s/calibration/single-wall.json"));
+}
+
+// Frames are rendered in parallel and written in order: the files are the same byte
+// for byte whatever the number of threads.
+TEST(Simulate, OneAndTwoThreadsWriteIdenticalFiles) {
+  testing::TempDir dir;
+  SimulationOptions o = small_options(SurfaceType::kPlane);
+  o.path.frames = 7;
+  o.texture.probe_moves_hairs = true;
+  for (const int threads : {1, 2}) {
+    o.threads = threads;
+    simulate(o, dir / std::to_string(threads), Progress::none());
+  }
+  int compared = 0;
+  for (const auto& entry : std::filesystem::recursive_directory_iterator(dir / "1")) {
+    if (!entry.is_regular_file()) continue;
+    const std::filesystem::path other = dir / "2" / std::filesystem::relative(entry.path(), dir / "1");
+    ASSERT_TRUE(std::filesystem::exists(other)) << other;
+    std::ifstream a(entry.path(), std::ios::binary), b(other, std::ios::binary);
+    const std::string sa((std::istreambuf_iterator<char>(a)), {}), sb((std::istreambuf_iterator<char>(b)), {});
+    EXPECT_EQ(sa, sb) << entry.path();
+    ++compared;
+  }
+  EXPECT_EQ(compared, 2 * 7 + 2);  // camera and ultrasound frames, session and ground truth
+}
+
+// With a rolling shutter each row sees the skin from where the probe was when the row
+// was read: bands of rows are displaced along the probe's motion by its speed times
+// the difference in their readout times.
+TEST(Simulate, RollingShutterShearsTheFrameAlongTheMotion) {
+  SimulationOptions o = small_options(SurfaceType::kPlane, 20.0);
+  o.path.tremor_mm = 0.0;
+  o.path.tremor_deg = 0.0;
+  o.marker = false;
+  const SimulatedScene global(o);
+  o.camera.rolling_shutter_ms = 30.0;
+  const SimulatedScene rolling(o);
+  const std::size_t i = 6;
+  auto grey = [](const cv::Mat& bgr) {
+    cv::Mat g, f;
+    cv::cvtColor(bgr, g, cv::COLOR_BGR2GRAY);
+    g.convertTo(f, CV_64F);
+    return f;
+  };
+  const cv::Mat g = grey(global.render_camera(i)), r = grey(rolling.render_camera(i));
+  const cv::Rect top(0, 0, 640, 128), bottom(0, 352, 640, 128);
+  const cv::Point2d shift_top = cv::phaseCorrelate(g(top), r(top));
+  const cv::Point2d shift_bottom = cv::phaseCorrelate(g(bottom), r(bottom));
+  // The probe slides along the camera's y axis at 5 mm/s: 617 / 27.5 px per mm.
+  const double expected = 5.0 * 617.0 / 27.5 * 0.030 * (416.0 - 64.0) / 479.0;
+  const double sheared = shift_bottom.y - shift_top.y;
+  std::printf("[ measure ] rolling shutter 30 ms: rows 64 and 416 displaced by %.2f px apart (%.2f expected), "
+              "across %.2f px\n", sheared, expected, shift_bottom.x - shift_top.x);
+  EXPECT_NEAR(std::abs(sheared), expected, 0.25 * expected);
+  EXPECT_LT(std::abs(shift_bottom.x - shift_top.x), 0.3);
 }
 
 TEST(Simulate, CylinderAndCurvedSessionsValidate) {
@@ -438,6 +495,12 @@ TEST(Simulate, BadOptionsNameTheField) {
   o = SimulationOptions{};
   o.camera.exposure_level = 0;
   EXPECT_EQ(o.check(), "camera.exposure_level");
+  o = SimulationOptions{};
+  o.threads = -1;
+  EXPECT_EQ(o.check(), "threads");
+  o = SimulationOptions{};
+  o.camera.rolling_shutter_ms = -1.0;
+  EXPECT_EQ(o.check(), "camera.rolling_shutter_ms");
   EXPECT_THROW(SimulatedScene{o}, skinmap::Error);
 }
 

@@ -1,6 +1,8 @@
-// Visit comparison: one plane, resliced in two visits side by side. When relocalization has
-// stored a transform between the visits, the plane is carried into the second visit's frame;
-// otherwise each visit is resliced in its own frame and the page says so.
+// Visit comparison: one plane, resliced in two visits side by side. When the second visit was
+// relocalized into the first, the server keeps its volume in the first visit's frame too
+// (first_visit_volume.mha) and both are resliced on the very same plane; with only a stored
+// transform the plane is carried into the second visit's frame; otherwise each visit is
+// resliced in its own frame and the page says so.
 import { api, artifactsByName, request } from '../api.js';
 import { h, stateLine } from '../dom.js';
 import { baseFrame, createResliceView, planeFrom, planeKeys } from '../reslice_view.js';
@@ -53,10 +55,17 @@ export async function comparePage(main, [patientId], query) {
     const t = maps.visit_transforms.find((x) => x.from_visit_id === chosen[0].visit.id && x.to_visit_id === chosen[1].visit.id);
     const tBack = maps.visit_transforms.find((x) => x.from_visit_id === chosen[1].visit.id && x.to_visit_id === chosen[0].visit.id);
     const m = t ? t.transform : tBack ? invertRigid(tBack.transform) : null;
+    const residual = (x) => (x && x.residual_mm != null ? ` (residual ${x.residual_mm.toFixed(2)} mm)` : '');
     let baseB;
-    if (m) {
+    let volumeB = infos[1].a['volume.mha'];
+    if (tBack && infos[1].a['first_visit_volume.mha']) {
+      baseB = baseA;
+      volumeB = infos[1].a['first_visit_volume.mha'];
+      note.textContent = `Visit ${chosen[1].visit.visit_number}'s volume is shown in visit ${chosen[0].visit.visit_number}'s frame, placed by the relocalization transform${residual(tBack)}: one plane through both.`;
+      note.className = 'ok';
+    } else if (m) {
       baseB = { center: apply4(m, baseA.center, 1), u: apply4(m, baseA.u, 0), v: apply4(m, baseA.v, 0), n: apply4(m, baseA.n, 0) };
-      note.textContent = `The plane is carried into visit ${chosen[1].visit.visit_number} by the relocalization transform${(t || tBack).residual_mm != null ? ` (residual ${(t || tBack).residual_mm.toFixed(2)} mm)` : ''}.`;
+      note.textContent = `The plane is carried into visit ${chosen[1].visit.visit_number} by the relocalization transform${residual(t || tBack)}.`;
       note.className = 'ok';
     } else {
       baseB = baseFrame(infos[1].geom, infos[1].poses);
@@ -68,7 +77,8 @@ export async function comparePage(main, [patientId], query) {
       readout.textContent = `Offset ${state.offset.toFixed(1)} mm, tilt ${state.tiltU.toFixed(0)}° / ${state.tiltV.toFixed(0)}° (same in both)`;
       views[0].setPlane(planeFrom(baseA, state)); views[1].setPlane(planeFrom(baseB, state));
     };
-    views = infos.map((info, i) => createResliceView({ artifactId: info.a['volume.mha'].id, pixelMm, label: `Visit ${chosen[i].visit.visit_number}`, onPlaneKey: planeKeys(state, () => apply()) }));
+    const volumes = [infos[0].a['volume.mha'], volumeB];
+    views = infos.map((info, i) => createResliceView({ artifactId: volumes[i].id, pixelMm, label: `Visit ${chosen[i].visit.visit_number}`, onPlaneKey: planeKeys(state, () => apply()) }));
     views.forEach((v, i) => { v.canvas.id = `compare-canvas-${i}`; });
     panes.replaceChildren(...views.map((v, i) => h('figure', {}, h('figcaption', {}, `Visit ${chosen[i].visit.visit_number}${chosen[i].visit.label ? ` — ${chosen[i].visit.label}` : ''}`), h('div.reslice-wrap', {}, v.canvas), v.status)));
     apply();

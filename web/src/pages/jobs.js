@@ -55,6 +55,11 @@ export async function jobPage(main, [jobId]) {
   render(await api.get(`/jobs/${jobId}`));
   main.replaceChildren(h('p', {}, h('a', { href: '#/jobs' }, '← Jobs')), h('h1', {}, `Job #${jobId}`),
     h('div.card', {}, state, bar, stage, error, actions, transport), links);
-  const stop = watchJob(jobId, render, (t) => { transport.textContent = t; });
+  const stop = watchJob(jobId, render, (t, mode, counts) => {
+    transport.textContent = t;
+    transport.dataset.mode = mode;
+    transport.dataset.wsUpdates = counts.ws;
+    transport.dataset.polls = counts.polls;
+  });
   return () => { stop(); void current; };
 }

@@ -54,6 +54,12 @@ export async function view3dPage(main, [jobId]) {
   main.replaceChildren(h('p', {}, h('a', { href: `#/jobs/${jobId}` }, '← Job'), ' · ', h('a', { href: `#/jobs/${jobId}/reslice` }, 'Reslice view')),
     h('h1', {}, `Reconstruction of job #${jobId}`), status, container, controls, h('h2', {}, 'Quality report'), plots);
 
+  // Without WebGL vtk.js fails deep inside; say so in words (the reslice view needs none).
+  const probe = document.createElement('canvas');
+  if (!(probe.getContext('webgl2') || probe.getContext('webgl'))) {
+    status.replaceWith(stateLine('This browser cannot draw the 3D scene: WebGL is unavailable (turn on hardware acceleration or WebGL in its settings). The reslice view works without it.', 'error'));
+    return;
+  }
   const rec = await loadReconstruction(jobId, (t) => { status.textContent = t; });
   status.textContent = 'Building the scene…';
   const grw = vtkGenericRenderWindow.newInstance({ background: [0.06, 0.08, 0.11], listenWindowResize: true });
