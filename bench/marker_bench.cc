@@ -261,23 +261,6 @@ struct Group {
   bool has_truth = true;  // false: the dermoscopy photos (no marker, no poses)
 };
 
-// Largest corner distance under the best matching of corner orders (the marker is
-// symmetric, so the detector's order is a convention).
-double corner_error(const std::array<Eigen::Vector2d, 4>& truth, const std::array<Eigen::Vector2d, 4>& found) {
-  double best = 1e9;
-  for (int reverse = 0; reverse < 2; ++reverse) {
-    for (int shift = 0; shift < 4; ++shift) {
-      double worst = 0.0;
-      for (int k = 0; k < 4; ++k) {
-        const int j = reverse ? (shift - k + 8) % 4 : (shift + k) % 4;
-        worst = std::max(worst, (truth[static_cast<std::size_t>(k)] - found[static_cast<std::size_t>(j)]).norm());
-      }
-      best = std::min(best, worst);
-    }
-  }
-  return best;
-}
-
 using Detector = std::function<std::optional<ScaleMarkerDetection>(const cv::Mat&)>;
 
 struct Tally {
@@ -363,7 +346,7 @@ Tally evaluate(const Group& group, const Detector& detector, const fs::path& dum
     if (f.view == Frame::View::kWhole) ++t.whole;
     bool bad = false;
     if (found) {
-      const double error = f.view == Frame::View::kNone ? 1e9 : corner_error(f.corners, found->corners);
+      const double error = f.view == Frame::View::kNone ? 1e9 : marker_corner_distance(f.corners, found->corners);
       const double side = (f.corners[0] - f.corners[1]).norm();
       if (error <= kFoundFraction * side) {
         if (f.view == Frame::View::kWhole) {

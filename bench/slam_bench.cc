@@ -401,12 +401,15 @@ int main(int argc, char** argv) {
       report.add({label + ": max rotation error", out.error->max_rotation_deg, "deg", "", ""});
       if (out.slam.metric) report.add({label + ": scale error", scale_error, "%", "", "target <= 0.5"});
       report.add({label + ": wall time", out.seconds, "s", "", std::to_string(static_cast<int>(n)) + " frames"});
-      if (full && c.name.find("plane linear natural") != std::string::npos && out.slam.metric) {
+      if (full && c.name.find("plane linear natural") != std::string::npos) {
         // Relocalization, thesis protocol: the session's own non-keyframes against its map,
-        // compared with their SLAM poses.
+        // compared with their SLAM poses (map units: mm when metric, else the nominal
+        // working distance's unit, within a few percent of mm).
         std::vector<std::optional<Rigid3>> own;
         for (const SlamFrame& f : out.slam.frames) own.push_back(f.tracked ? std::optional<Rigid3>(f.camera_from_world) : std::nullopt);
         add_relocalization(report, c.name + ", relocalized in its own map", relocalize_all(out.slam, scene, own, true));
+      }
+      if (full && c.name.find("plane linear natural") != std::string::npos && out.slam.metric) {
         // A second visit under other lighting and exposure, against ground truth brought into
         // the map's frame through the map's first keyframe.
         SimulationOptions second = c.simulation;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -471,6 +472,21 @@ std::string ScaleMarkerOptions::check() const {
   if (!(min_side_support > 0.0 && min_side_support <= 1.0)) return "min_side_support must be in (0, 1]";
   if (!(min_confidence >= 0.0 && min_confidence <= 1.0)) return "min_confidence must be in [0, 1]";
   return {};
+}
+
+double marker_corner_distance(const std::array<Eigen::Vector2d, 4>& a, const std::array<Eigen::Vector2d, 4>& b) {
+  double best = std::numeric_limits<double>::infinity();
+  for (int reverse = 0; reverse < 2; ++reverse) {
+    for (int shift = 0; shift < 4; ++shift) {
+      double worst = 0.0;
+      for (int k = 0; k < 4; ++k) {
+        const int j = reverse ? (shift - k + 8) % 4 : (shift + k) % 4;
+        worst = std::max(worst, (a[static_cast<std::size_t>(k)] - b[static_cast<std::size_t>(j)]).norm());
+      }
+      best = std::min(best, worst);
+    }
+  }
+  return best;
 }
 
 std::optional<ScaleMarkerDetection> detect_scale_marker(const cv::Mat& grey, const ScaleMarkerOptions& options) {

@@ -66,4 +66,9 @@ struct ScaleMarkerDetection {
 // satellites included, inside the image.
 std::optional<ScaleMarkerDetection> detect_scale_marker(const cv::Mat& grey, const ScaleMarkerOptions& options);
 
+// Largest corner distance (px) between two corner sets under the best matching of their
+// orders (cyclic shifts, either direction): the marker is symmetric, so a detector's
+// order is a convention.
+double marker_corner_distance(const std::array<Eigen::Vector2d, 4>& a, const std::array<Eigen::Vector2d, 4>& b);
+
 }  // namespace skinmap

@@ -143,23 +143,6 @@ struct DrawnMarker {
   }
 };
 
-// Largest corner distance under the best matching of corner orders (the marker's
-// order is a convention).
-double worst_corner_error(const std::array<Eigen::Vector2d, 4>& truth, const std::array<Eigen::Vector2d, 4>& found) {
-  double best = 1e9;
-  for (int reverse = 0; reverse < 2; ++reverse) {
-    for (int shift = 0; shift < 4; ++shift) {
-      double worst = 0.0;
-      for (int k = 0; k < 4; ++k) {
-        const int j = reverse ? (shift - k + 8) % 4 : (shift + k) % 4;
-        worst = std::max(worst, (truth[static_cast<std::size_t>(k)] - found[static_cast<std::size_t>(j)]).norm());
-      }
-      best = std::min(best, worst);
-    }
-  }
-  return best;
-}
-
 TEST(ScaleMarkerDetector, DrawnMarkerIsFoundWithSubPixelCorners) {
   const DrawnMarker marker;
   const auto found = detect_scale_marker(marker.render(), ScaleMarkerOptions{});
@@ -168,7 +151,7 @@ TEST(ScaleMarkerDetector, DrawnMarkerIsFoundWithSubPixelCorners) {
   EXPECT_NEAR(found->side_px, marker.side, 0.3);
   EXPECT_NEAR(found->centre.x(), marker.cx, 0.15);
   EXPECT_NEAR(found->centre.y(), marker.cy, 0.15);
-  EXPECT_LT(worst_corner_error(marker.corners(), found->corners), 0.3);
+  EXPECT_LT(marker_corner_distance(marker.corners(), found->corners), 0.3);
   EXPECT_GT(found->edge_support, 0.9);
   EXPECT_GT(found->confidence, 0.8);
 }
@@ -187,7 +170,7 @@ TEST(ScaleMarkerDetector, InkDotsTouchingTheSquareDoNotMoveItsCorners) {
   });
   const auto found = detect_scale_marker(grey, ScaleMarkerOptions{});
   ASSERT_TRUE(found);
-  const double error = worst_corner_error(marker.corners(), found->corners);
+  const double error = marker_corner_distance(marker.corners(), found->corners);
   std::printf("[ measure ] worst corner error %.3f px, edge support %.2f, satellites %d\n", error, found->edge_support,
               found->satellites_found);
   EXPECT_LT(error, 0.35);
@@ -206,7 +189,7 @@ TEST(ScaleMarkerDetector, GlintsOnTheEdgesDoNotBendTheSides) {
   });
   const auto found = detect_scale_marker(grey, ScaleMarkerOptions{});
   ASSERT_TRUE(found);
-  const double error = worst_corner_error(marker.corners(), found->corners);
+  const double error = marker_corner_distance(marker.corners(), found->corners);
   std::printf("[ measure ] worst corner error %.3f px, edge support %.2f\n", error, found->edge_support);
   EXPECT_LT(error, 0.35);
 }
@@ -253,7 +236,7 @@ SimulatedTally detect_in_simulation(const sim::SimulationOptions& options, std::
     const auto found = detect_scale_marker(grey, ScaleMarkerOptions{});
     if (whole) ++tally.whole;
     if (!found) continue;
-    const double error = any ? worst_corner_error(corners, found->corners) : 1e9;
+    const double error = any ? marker_corner_distance(corners, found->corners) : 1e9;
     // A fifth of the side off is another square, not an inaccurate corner.
     if (error > 0.2 * (corners[0] - corners[1]).norm()) {
       ++tally.false_detections;
