@@ -6,12 +6,17 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "engine/core/error.h"
+#include "engine/core/file_util.h"
 #include "engine/io/metaimage.h"
 #include "engine/volume/reslice.h"
 #include "server/app.h"
 
 namespace skinmap::server {
 namespace {
+
+// Stored PNGs (reslices up to a few MB, camera and ultrasound frames) are read whole;
+// anything this large in the blob store is not one of them.
+constexpr std::uint64_t kMaxImageBytes = 64ull << 20;
 
 struct ByteRange {
   std::uint64_t first = 0;
@@ -100,17 +105,6 @@ StringResponse png_response(std::string bytes, bool hit) {
   return res;
 }
 
-std::string read_blob(const std::filesystem::path& path) {
-  std::FILE* f = std::fopen(path.c_str(), "rb");
-  if (f == nullptr) throw std::runtime_error("cannot read " + path.string());
-  std::string bytes;
-  char buffer[65536];
-  std::size_t n = 0;
-  while ((n = std::fread(buffer, 1, sizeof buffer, f)) > 0) bytes.append(buffer, n);
-  std::fclose(f);
-  return bytes;
-}
-
 }  // namespace
 
 void add_artifact_routes(App& app) {
@@ -176,7 +170,7 @@ void add_artifact_routes(App& app) {
                   pixel_mm, width, height);
     if (auto hash = app.store.storage->find_reslice(id, key); hash && app.store.blobs->has(*hash)) {
       ++app.metrics.reslice_cache_hits;
-      return png_response(read_blob(app.store.blobs->path_of(*hash)), true);
+      return png_response(read_file_limited(app.store.blobs->path_of(*hash), kMaxImageBytes), true);
     }
     ++app.metrics.reslice_cache_misses;
     ReslicePlane plane;

@@ -5,11 +5,16 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "engine/core/error.h"
+#include "engine/core/file_util.h"
 #include "engine/geometry/rigid3.h"
 #include "server/app.h"
 
 namespace skinmap::server {
 namespace {
+
+// Stored PNGs (reslices up to a few MB, camera and ultrasound frames) are read whole;
+// anything this large in the blob store is not one of them.
+constexpr std::uint64_t kMaxImageBytes = 64ull << 20;
 
 nlohmann::json target_to_json(const storage::RealignmentTarget& t) {
   nlohmann::json pose = nlohmann::json::parse(t.pose_json, nullptr, false);
@@ -36,17 +41,6 @@ std::string png_field(const nlohmann::json& body, const std::string& field) {
       cv::imdecode(raw, cv::IMREAD_UNCHANGED).empty()) {
     throw BadRequest{http::status::bad_request, "bad_field", field + ": not a readable base64 PNG"};
   }
-  return bytes;
-}
-
-std::string read_all(const std::filesystem::path& path) {
-  std::FILE* f = std::fopen(path.c_str(), "rb");
-  if (f == nullptr) throw std::runtime_error("cannot read " + path.string());
-  std::string bytes;
-  char buffer[65536];
-  std::size_t n = 0;
-  while ((n = std::fread(buffer, 1, sizeof buffer, f)) > 0) bytes.append(buffer, n);
-  std::fclose(f);
   return bytes;
 }
 
@@ -109,7 +103,7 @@ void add_realignment_routes(App& app) {
             const storage::Id id = c.ids.at("target_id");
             const auto t = app.store.storage->get_realignment_target(c.clinic_id, id);
             if (!t) return not_found("realignment target", id);
-            return png_bytes(read_all(app.store.blobs->path_of(camera ? t->camera_frame_hash : t->ultrasound_hash)));
+            return png_bytes(read_file_limited(app.store.blobs->path_of(camera ? t->camera_frame_hash : t->ultrasound_hash), kMaxImageBytes));
           });
   }
 }
