@@ -400,6 +400,14 @@ int main(int argc, char** argv) {
       report.add({label + ": max translation error", out.error->max_translation_mm, "mm", "", ""});
       report.add({label + ": max rotation error", out.error->max_rotation_deg, "deg", "", ""});
       if (out.slam.metric) report.add({label + ": scale error", scale_error, "%", "", "target <= 0.5"});
+      // Same run, same map: the scale the square fitted from its corners alone would have
+      // given (the marker is held on the mapped skin otherwise).
+      if (out.slam.metric && out.aligned && out.slam.marker && out.slam.marker_free) {
+        const double free_error =
+            100.0 * std::abs(out.slam.marker->side / (out.aligned->scale * out.slam.marker_free->side) - 1.0);
+        report.add({label + ": scale error with the free corner fit", free_error, "%", "", "same-run baseline"});
+        std::printf("    scale err %.2f%% held on the mapped skin, %.2f%% from the corners alone\n", scale_error, free_error);
+      }
       report.add({label + ": wall time", out.seconds, "s", "", std::to_string(static_cast<int>(n)) + " frames"});
       if (full && c.name.find("plane linear natural") != std::string::npos) {
         // Relocalization, thesis protocol: the session's own non-keyframes against its map,

@@ -147,6 +147,17 @@ Report slam_report(const SlamResult& slam, const FusionResult* fusion) {
     report.extra["marker"]["scale_applied"] = slam.scale_applied;
     report.extra["marker"]["reprojection_rms_px"] = slam.marker->reprojection_rms_px;
     report.extra["marker"]["max_parallax_deg"] = slam.marker->max_parallax_deg;
+    report.extra["marker"]["side_relative_error"] = slam.marker->side_relative_error;
+    report.extra["marker"]["on_skin_plane"] = slam.marker->on_skin_plane;
+    report.extra["marker"]["camera_distance_mm"] = slam.marker->mean_depth;
+    if (slam.marker_free) {
+      report.extra["marker"]["free_fit"] = {{"side_mm", slam.marker_free->side},
+                                            {"reprojection_rms_px", slam.marker_free->reprojection_rms_px},
+                                            {"side_relative_error", slam.marker_free->side_relative_error},
+                                            {"views", slam.marker_free->views}};
+    }
+  } else if (!slam.marker_refusal.empty()) {
+    report.extra["marker"]["refused"] = slam.marker_refusal;
   }
   return report;
 }

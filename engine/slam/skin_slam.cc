@@ -88,6 +88,7 @@ class SessionSlam {
 
  private:
   SkinMap& map() { return result_.map; }
+  const SkinMap& map() const { return result_.map; }
 
   SlamResult finish() {
     result_.times.decode = stream_.decode_seconds();
@@ -279,6 +280,34 @@ class SessionSlam {
     }
   }
 
+  // The map points tracked next to the marker (within a few of its sides), in every
+  // tracked frame that saw it.
+  std::optional<MarkerSkinPlane> skin_plane_around_marker() const {
+    if (options_.marker_fit.skin_radius_sides <= 0.0) return std::nullopt;
+    std::vector<char> taken(static_cast<std::size_t>(map().point_count()), 0);
+    std::vector<Eigen::Vector3d> near;
+    for (std::size_t i = 0; i < result_.frames.size(); ++i) {
+      const SlamFrame& frame = result_.frames[i];
+      if (!frame.tracked || !marker_sightings_[i]) continue;
+      const auto& corners = marker_sightings_[i]->corners;
+      std::vector<Eigen::Vector2d> distorted(corners.begin(), corners.end());
+      const std::vector<Eigen::Vector2d> ideal = camera_.undistort_pixels(distorted);
+      Eigen::Vector2d centre = Eigen::Vector2d::Zero();
+      for (const Eigen::Vector2d& c : ideal) centre += c / 4.0;
+      double half_diagonal = 0.0;
+      for (const Eigen::Vector2d& c : ideal) half_diagonal = std::max(half_diagonal, (c - centre).norm());
+      const double radius = options_.marker_fit.skin_radius_sides * half_diagonal * std::sqrt(2.0);
+      for (std::size_t j = 0; j < frame.map_points.size(); ++j) {
+        if ((frame.pixels[j] - centre).norm() > radius) continue;
+        const int p = map().resolve(frame.map_points[j]);
+        if (p < 0 || taken[static_cast<std::size_t>(p)]) continue;
+        taken[static_cast<std::size_t>(p)] = 1;
+        near.push_back(map().point(p).position);
+      }
+    }
+    return fit_marker_skin_plane(near);
+  }
+
   void apply_marker_scale() {
     if (options_.marker_size_mm <= 0.0) return;
     std::vector<MarkerSighting> sightings;
@@ -292,9 +321,11 @@ class SessionSlam {
       sightings.push_back(s);
     }
     result_.marker_sightings = static_cast<int>(sightings.size());
-    auto fit = fit_marker_square(sightings, view_.K, options_.marker_fit);
+    const std::optional<MarkerSkinPlane> skin = skin_plane_around_marker();
+    auto fit = fit_marker_square(sightings, view_.K, options_.marker_fit, &result_.marker_refusal, skin ? &*skin : nullptr);
     if (!fit) {
-      log(LogLevel::kWarning, "slam.marker_unusable", {{"sightings", sightings.size()}});
+      if (sightings.empty()) result_.marker_refusal = "no tracked frame saw the whole marker";
+      log(LogLevel::kWarning, "slam.marker_unusable", {{"sightings", sightings.size()}, {"why", result_.marker_refusal}});
       return;
     }
     const double scale = options_.marker_size_mm / fit->side;
@@ -307,9 +338,17 @@ class SessionSlam {
         frame.covariance->block<3, 3>(3, 0) *= scale;
       }
     }
-    fit->side *= scale;
-    fit->centre *= scale;
-    fit->triangulation_residual *= scale;
+    const auto to_mm = [scale](MarkerSquareFit& f) {
+      f.side *= scale;
+      f.centre *= scale;
+      f.triangulation_residual *= scale;
+      f.mean_depth *= scale;
+    };
+    to_mm(*fit);
+    if (skin) {
+      result_.marker_free = fit_marker_square(sightings, view_.K, options_.marker_fit);
+      if (result_.marker_free) to_mm(*result_.marker_free);
+    }
     result_.marker = fit;
     result_.metric = true;
     result_.scale_applied = scale;

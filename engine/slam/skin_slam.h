@@ -11,6 +11,7 @@
 #pragma once
 
 #include <optional>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -62,7 +63,11 @@ struct SlamResult {
   bool metric = false;
   double scale_applied = 1.0;             // map units -> mm (1 without a marker)
   std::optional<MarkerSquareFit> marker;  // in mm after scaling
+  // The square fitted from its corners alone (free of the mapped skin), in the same
+  // units, when `marker` was held on the skin: their disagreement is a quality flag.
+  std::optional<MarkerSquareFit> marker_free;
   int marker_sightings = 0;
+  std::string marker_refusal;             // why the marker gave no scale, when it did not
   std::optional<MapInitialization> initialization;
   std::vector<LoopClosureEvent> loops;
   BundleAdjustmentSummary final_bundle;

@@ -68,6 +68,7 @@ std::string SlamOptions::check() const {
   if (auto bad = prefixed("loop_closure", loop_closure.check()); !bad.empty()) return bad;
   if (auto bad = prefixed("bundle", bundle.check()); !bad.empty()) return bad;
   if (auto bad = prefixed("marker", marker.check()); !bad.empty()) return bad;
+  if (auto bad = prefixed("marker_fit", marker_fit.check()); !bad.empty()) return bad;
   if (!(marker_size_mm >= 0.0)) return "marker_size_mm must not be negative";
   if (threads < 1) return "threads must be at least 1";
   return {};

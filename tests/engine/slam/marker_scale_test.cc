@@ -65,5 +65,60 @@ TEST(MarkerScale, NeedsParallax) {
   EXPECT_FALSE(fit_marker_square(views, testing::rig_K()));
 }
 
+TEST(MarkerScale, HeldOnTheMappedSkinTheSideIgnoresRefractionThatBiasesTheCornersParallax) {
+  // Gel over the sticker dragged along with the probe: the corners' apparent motion is
+  // 8% short of the skin's, so triangulated alone the square sits deeper and grows.
+  auto views = sightings(1.0, 0.2, 8, 5);
+  for (std::size_t v = 0; v < views.size(); ++v) {
+    for (auto& c : views[v].corners) c.x() += 0.08 * (617.0 / 27.5) * 1.5 * static_cast<double>(v);
+  }
+  const auto free = fit_marker_square(views, testing::rig_K());
+  MarkerSkinPlane skin;
+  skin.point = Eigen::Vector3d(0.0, 0.0, 27.5);
+  skin.normal = Eigen::Vector3d(0.0, 0.0, -1.0);
+  skin.offset_sigma = 0.01;
+  skin.points = 80;
+  const auto held = fit_marker_square(views, testing::rig_K(), {}, nullptr, &skin);
+  ASSERT_TRUE(free);
+  ASSERT_TRUE(held);
+  EXPECT_GT(std::abs(free->side - 3.0), 0.15);  // over 5% off
+  EXPECT_NEAR(held->side, 3.0, 0.03);           // within 1%
+  EXPECT_TRUE(held->on_skin_plane);
+  EXPECT_NEAR(held->mean_depth, 27.5, 0.3);
+  EXPECT_LT(held->side_relative_error, MarkerFitOptions{}.max_side_relative_error);
+}
+
+TEST(MarkerScale, SkinPlaneTrimsAGhostLayerAndRefusesPointsOnALine) {
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> x(-3.0, 7.0), y(-4.0, 6.0);
+  std::normal_distribution<double> depth_noise(0.0, 0.02);
+  std::vector<Eigen::Vector3d> points;
+  for (int i = 0; i < 200; ++i) points.emplace_back(x(rng), y(rng), 27.5 + depth_noise(rng));
+  for (int i = 0; i < 40; ++i) points.emplace_back(x(rng), y(rng), 1.18 * 27.5 + depth_noise(rng));  // gel ghosts
+  const auto plane = fit_marker_skin_plane(points);
+  ASSERT_TRUE(plane);
+  EXPECT_NEAR(plane->point.z(), 27.5, 0.01);
+  EXPECT_GT(std::abs(plane->normal.z()), 0.999);
+  EXPECT_GE(plane->points, 190);
+  EXPECT_LE(plane->points, 200);
+  EXPECT_LT(plane->offset_sigma, 0.005);
+
+  std::vector<Eigen::Vector3d> line;
+  for (int i = 0; i < 30; ++i) line.emplace_back(0.1 * i, 0.0, 27.5);
+  EXPECT_FALSE(fit_marker_skin_plane(line));
+  EXPECT_FALSE(fit_marker_skin_plane(std::vector<Eigen::Vector3d>(points.begin(), points.begin() + 8)));
+}
+
+TEST(MarkerScale, SaysWhyItRefuses) {
+  auto views = sightings(1.0, 0.2, 3, 4);
+  for (auto& v : views) v = views[0];
+  std::string why;
+  EXPECT_FALSE(fit_marker_square(views, testing::rig_K(), {}, &why));
+  EXPECT_NE(why.find("parallax"), std::string::npos) << why;
+  MarkerFitOptions bad;
+  bad.max_side_relative_error = 0.0;
+  EXPECT_NE(bad.check().find("max_side_relative_error"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace skinmap
