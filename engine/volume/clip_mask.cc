@@ -36,8 +36,15 @@ bool ClipMask::contains(int x, int y) const {
 
 namespace {
 
-int ceil_int(double v) { return static_cast<int>(std::ceil(v)); }
-int floor_int(double v) { return static_cast<int>(std::floor(v)); }
+// Fan edges fall on whole pixels for round angles (tan 45 deg = 1), but tan(pi/4) in
+// double is 1 - 2^-53, so tan * y + x0 lands a few 1e-14 off the integer and a plain
+// ceil moved the left edge of a +-45 deg fan one pixel inwards on rows 149..209 (the
+// right edge, rounding the other way, was exact): an asymmetric fan, and 0.13% of the
+// PLUS LN_MEAN reference off by more than 2. PLUS's references keep the whole-pixel
+// edge, so values this close to an integer count as that integer.
+constexpr double kEdgeTolerance = 1e-9;  // pixels; far below any real edge position error
+int ceil_int(double v) { return static_cast<int>(std::ceil(v - kEdgeTolerance)); }
+int floor_int(double v) { return static_cast<int>(std::floor(v + kEdgeTolerance)); }
 
 }  // namespace
 

@@ -1,7 +1,8 @@
 // Which pixels of a frame are compounded: the clip rectangle and the fan sector,
 // reduced to at most two column spans per row. Computed once per frame size, since
 // neither depends on the pose. Follows IGSIO's pixel rules (rounding of the fan edges,
-// inclusive clip end) so PLUS configs select the same pixels. Plain value.
+// inclusive clip end) so PLUS configs select the same pixels; an edge within 1e-9 px of
+// a whole pixel is that pixel (tan(45 deg) is not 1 in double). Plain value.
 #pragma once
 
 #include <vector>

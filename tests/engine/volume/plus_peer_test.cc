@@ -73,16 +73,21 @@ TEST_P(PlusPeerCheck, MatchesReferenceVolume) {
     EXPECT_TRUE(a.same_dims);
     EXPECT_LT(a.origin_error, 1e-3);
     EXPECT_GE(a.within2, arithmetic == Arithmetic::kExact ? c.min_within2_exact : c.min_within2_igsio);
+    // PLUS's own acceptance: no voxel off by more than 2.
+    if (arithmetic == Arithmetic::kIgsioCompatible) EXPECT_LE(a.max_diff, 2);
   }
 }
 
 INSTANTIATE_TEST_SUITE_P(
     Spine, PlusPeerCheck,
+    // kIgsioCompatible reproduces all four references byte for byte (within2 1.00000,
+    // max 0); 0.99999 leaves ~7 voxels of margin. The kExact bounds sit just below
+    // what it measures (0.99348, 0.91092, 0.82088, 0.99532).
     ::testing::Values(
         Case{"PlusDeviceSet_VolumeReconstructionOnly_SonixRP_TRUS_D70mm_NN_LATE.xml",
-             "vtkVolumeReconstructorTestNNLATEvolumeRef.mha", 0.9999, 0.99},
+             "vtkVolumeReconstructorTestNNLATEvolumeRef.mha", 0.99999, 0.99},
         Case{"PlusDeviceSet_VolumeReconstructionOnly_SonixRP_TRUS_D70mm_LN_MEAN.xml",
-             "vtkVolumeReconstructorTestLNMEANvolumeRef.mha", 0.998, 0.90},
+             "vtkVolumeReconstructorTestLNMEANvolumeRef.mha", 0.99999, 0.90},
         Case{"PlusDeviceSet_VolumeReconstructionOnly_SpinePhantom_NN_MEAN.xml",
              "vtkVolumeReconstructorTestNNMEANvolumeRef.mha", 0.99999, 0.81},
         Case{"PlusDeviceSet_VolumeReconstructionOnly_SpinePhantom_LN_MAXI.xml",
