@@ -10,16 +10,26 @@
 // after trying 1.0 mm (-6.1% plane, -7.0% curved: smoothing shrinks the body), 0.5 mm
 // (-1.4%, -2.1%) and 0.3 mm (-0.4%, -0.9%); seed 2 is a patient it was not chosen on.
 //
-// Usage: bench_compound_phantom [--results DIR]
+// At SLAM poses: the same scene with the scale marker printed on the skin, its camera
+// frames run through skin SLAM (metric from the marker), the ultrasound frames compounded
+// at the poses SLAM gave (untracked frames left out) and measured the same way, with the
+// inclusion's truth carried into the SLAM frame by the rigid fit of the frames' corners.
+//
+// Usage: bench_compound_phantom [--results DIR] [--no-slam]
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
 
 #include "bench/harness/bench_report.h"
 #include "bench/harness/timing.h"
 #include "engine/surface/segmentation.h"
 #include "engine/surface/surface.h"
+#include "engine/simulation/scene_camera_frames.h"
+#include "engine/slam/skin_slam.h"
 #include "engine/volume/scene_frame_source.h"
 
 namespace {
@@ -32,8 +42,30 @@ struct Measured {
   int frames = 0;
 };
 
-ReconstructionResult compound(const sim::SimulatedScene& scene, bool mask, double spacing) {
-  SceneFrameSource source(scene, mask);
+// A scene's ultrasound frames placed at other poses (SLAM's): frame i's pixels go where
+// `world_from_image[i]` puts them; frames without a pose are left out.
+class PosedSceneFrames : public FrameSource {
+ public:
+  PosedSceneFrames(const sim::SimulatedScene& scene, bool mask, std::vector<std::optional<Rigid3>> world_from_image)
+      : scene_(scene), inner_(scene, mask), poses_(std::move(world_from_image)) {}
+  int frame_count() const override { return inner_.frame_count(); }
+  int width() const override { return inner_.width(); }
+  int height() const override { return inner_.height(); }
+  std::optional<Eigen::Matrix4d> reference_from_pixel(int frame) const override {
+    const auto truth = inner_.reference_from_pixel(frame);
+    if (!truth || !poses_[static_cast<std::size_t>(frame)]) return std::nullopt;
+    return poses_[static_cast<std::size_t>(frame)]->to_matrix4() *
+           scene_.world_from_image(static_cast<std::size_t>(frame)).inverse().to_matrix4() * *truth;
+  }
+  bool read_next(std::vector<std::uint8_t>& pixels) override { return inner_.read_next(pixels); }
+
+ private:
+  const sim::SimulatedScene& scene_;
+  SceneFrameSource inner_;
+  std::vector<std::optional<Rigid3>> poses_;
+};
+
+ReconstructionResult compound(FrameSource& source, double spacing) {
   ReconstructionOptions r;
   r.spacing_mm = spacing;
   r.interpolation = Interpolation::kLinear;
@@ -42,11 +74,14 @@ ReconstructionResult compound(const sim::SimulatedScene& scene, bool mask, doubl
   return reconstruct(source, r, std::nullopt, Progress::none());
 }
 
-Measured measure(const sim::SimulatedScene& scene, double spacing) {
-  const sim::CylinderInclusion& truth = scene.phantom().inclusion();
+// `make_source(mask)` gives the frames to compound; `truth` is the inclusion in the
+// frame they are placed in.
+template <typename MakeSource>
+Measured measure(const MakeSource& make_source, const sim::CylinderInclusion& truth, double spacing) {
   Measured out;
   {
-    const ReconstructionResult r = compound(scene, true, spacing);
+    auto source = make_source(true);
+    const ReconstructionResult r = compound(source, spacing);
     out.frames = r.frames_used;
     SegmentationOptions so;
     so.threshold = 127.5;
@@ -55,7 +90,8 @@ Measured measure(const sim::SimulatedScene& scene, double spacing) {
         extract_surface(segment(make_volume8(r.compounded.grid, r.compounded.voxels), so)).measure();
     out.mask_error = m.volume_ml / truth.volume_ml() - 1.0;
   }
-  const ReconstructionResult r = compound(scene, false, spacing);
+  auto source = make_source(false);
+  const ReconstructionResult r = compound(source, spacing);
   const CompoundedVolume& c = r.compounded;
   // Inverted so the inclusion is bright; voxels without data count as tissue.
   std::vector<std::uint8_t> inverted(c.voxels.size());
@@ -89,16 +125,73 @@ Measured measure(const sim::SimulatedScene& scene, double spacing) {
   return out;
 }
 
+
+struct SlamPoses {
+  std::vector<std::optional<Rigid3>> world_from_image;
+  sim::CylinderInclusion truth;  // in the SLAM frame
+  int tracked = 0;
+  bool metric = false;
+  double scale_error = 0.0;  // of the SLAM trajectory against the truth (fitted scale - 1)
+  double corner_rms_mm = 0.0;  // the image corners' RMS distance from the truth after the rigid fit
+};
+
+SlamPoses slam_poses(const sim::SimulatedScene& scene) {
+  sim::SceneCameraFrames frames(scene);
+  SlamOptions options;
+  options.marker_size_mm = scene.options().marker_size_mm;
+  const SlamResult slam = run_skin_slam(frames, scene.camera(), options, Progress::none());
+  SlamPoses out;
+  out.metric = slam.metric;
+  // The rigid motion taking the truth's frame to SLAM's, from the image corners of every
+  // tracked frame (corners, not centres: a straight sweep leaves a roll about its line).
+  std::vector<Eigen::Vector3d> from, to;
+  const double w = scene.options().ultrasound.width * scene.options().ultrasound.spacing_mm;
+  const double h = scene.options().ultrasound.height * scene.options().ultrasound.spacing_mm;
+  for (std::size_t i = 0; i < slam.frames.size(); ++i) {
+    if (!slam.frames[i].tracked) {
+      out.world_from_image.emplace_back();
+      continue;
+    }
+    ++out.tracked;
+    const Rigid3 estimated = slam.frames[i].camera_from_world.inverse() * scene.camera_from_image();
+    out.world_from_image.push_back(estimated);
+    for (const Eigen::Vector3d corner : {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(w, 0, 0), Eigen::Vector3d(0, h, 0),
+                                         Eigen::Vector3d(w, h, 0)}) {
+      from.push_back(scene.world_from_image(i) * corner);
+      to.push_back(estimated * corner);
+    }
+  }
+  out.truth = scene.phantom().inclusion();
+  if (from.size() < 8) return out;
+  Eigen::Matrix3Xd a(3, static_cast<Eigen::Index>(from.size())), b(3, static_cast<Eigen::Index>(to.size()));
+  for (std::size_t k = 0; k < from.size(); ++k) {
+    a.col(static_cast<Eigen::Index>(k)) = from[k];
+    b.col(static_cast<Eigen::Index>(k)) = to[k];
+  }
+  const Eigen::Matrix4d rigid = Eigen::umeyama(a, b, false);
+  out.scale_error = std::cbrt(Eigen::umeyama(a, b, true).topLeftCorner<3, 3>().determinant()) - 1.0;
+  double sum_sq = 0.0;
+  for (std::size_t k = 0; k < from.size(); ++k) sum_sq += ((rigid * from[k].homogeneous()).head<3>() - to[k]).squaredNorm();
+  out.corner_rms_mm = std::sqrt(sum_sq / static_cast<double>(from.size()));
+  out.truth.center = (rigid * out.truth.center.homogeneous()).head<3>();
+  out.truth.axis = rigid.topLeftCorner<3, 3>() * out.truth.axis;
+  return out;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   fs::path results = bench::default_results_dir();
-  for (int i = 1; i + 1 < argc; i += 2)
-    if (std::strcmp(argv[i], "--results") == 0) results = argv[i + 1];
+  bool with_slam = true;
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--results") == 0 && i + 1 < argc) results = argv[++i];
+    if (std::strcmp(argv[i], "--no-slam") == 0) with_slam = false;
+  }
   bench::BenchReport report(
       "compound_phantom",
       "Volume error of the simulated 1.62 ml inclusion compounded at true poses (linear "
-      "splatting, STICK filling), from the inclusion mask and from B-mode; plane and curved skin.");
+      "splatting, STICK filling), from the inclusion mask and from B-mode; plane and curved skin; "
+      "then at the poses skin SLAM gives on the same scan with the scale marker.");
   report.set_parameter("frame_spacing_mm", 0.25);
   report.set_parameter("image", "160x260 at 0.1 mm");
   report.set_parameter("sweep_mm", 32.0);
@@ -115,10 +208,12 @@ int main(int argc, char** argv) {
       o.ultrasound.height = 260;
       const sim::SimulatedScene scene(o);
       const std::string name = std::string(to_string(surface)) + ", seed " + std::to_string(seed);
-      const Measured coarse = measure(scene, 0.5);
+      const auto at_truth = [&](bool mask) { return SceneFrameSource(scene, mask); };
+      const sim::CylinderInclusion& truth = scene.phantom().inclusion();
+      const Measured coarse = measure(at_truth, truth, 0.5);
       Measured fine;
-      const auto t = bench::time_runs(1, [&] { fine = measure(scene, 0.25); });
-      char note[160];
+      const auto t = bench::time_runs(1, [&] { fine = measure(at_truth, truth, 0.25); });
+      char note[256];
       std::snprintf(note, sizeof note, "%d frames; target <= 1%% at true poses; thesis %s at its poses", fine.frames,
                     surface == sim::SurfaceType::kPlane ? "+2.65%" : "+6.30%");
       report.add({name + ": mask, 0.5 mm voxels (baseline)", 100 * coarse.mask_error, "%", "", "volume error"});
@@ -128,6 +223,28 @@ int main(int argc, char** argv) {
       std::snprintf(note, sizeof note, "threshold %.1f (inverted grey), sigma 0.3 mm; %.1f s for both 0.25 mm runs",
                     fine.threshold, t.median_s);
       report.add({name + ": B-mode, 0.25 mm voxels", 100 * fine.bmode_error, "%", "", note});
+      if (!with_slam) continue;
+      sim::SimulationOptions with_marker = o;
+      with_marker.marker = true;
+      const sim::SimulatedScene marked(with_marker);
+      const SlamPoses slam = slam_poses(marked);
+      const auto at_slam = [&](bool mask) { return PosedSceneFrames(marked, mask, slam.world_from_image); };
+      const Measured at_true_poses = measure([&](bool mask) { return SceneFrameSource(marked, mask); },
+                                             marked.phantom().inclusion(), 0.25);
+      const Measured at_slam_poses = measure(at_slam, slam.truth, 0.25);
+      std::snprintf(note, sizeof note,
+                    "%d of %zu frames tracked, %s scale, trajectory scale error %+.2f%%, image corners %.2f mm RMS off; "
+                    "target <= 2%%",
+                    slam.tracked, slam.world_from_image.size(), slam.metric ? "metric" : "arbitrary",
+                    100 * slam.scale_error, slam.corner_rms_mm);
+      report.add({name + " with marker: mask at true poses (baseline)", 100 * at_true_poses.mask_error, "%", "", ""});
+      report.add({name + " with marker: mask at SLAM poses", 100 * at_slam_poses.mask_error, "%", "", note});
+      report.add({name + " with marker: B-mode at true poses (baseline)", 100 * at_true_poses.bmode_error, "%", "", ""});
+      report.add({name + " with marker: B-mode at SLAM poses", 100 * at_slam_poses.bmode_error, "%", "", note});
+      std::printf("%s: SLAM %s; volume error mask %+.2f%% (true poses %+.2f%%), B-mode %+.2f%% (%+.2f%%)\n", name.c_str(),
+                  note, 100 * at_slam_poses.mask_error, 100 * at_true_poses.mask_error, 100 * at_slam_poses.bmode_error,
+                  100 * at_true_poses.bmode_error);
+      std::fflush(stdout);
     }
   }
   report.write(results);

@@ -9,6 +9,7 @@
 // Development aids (environment): SKINMAP_BENCH_SESSION=DIR evaluates one recorded
 // session with ground truth; SKINMAP_BENCH_NO_BASELINE skips the baseline runs;
 // SKINMAP_BENCH_DEBUG prints per-window scale and per-frame errors.
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -200,6 +201,10 @@ std::vector<Case> cases(double length_mm, std::uint32_t seed, bool quick) {
   add("plane rotation natural tone 3", SurfaceType::kPlane, PathType::kRotation, TextureKind::kNatural, 3);
   add("cylinder freehand natural tone 4", SurfaceType::kCylinder, PathType::kFreehand, TextureKind::kNatural, 4);
   add("curved linear artificial", SurfaceType::kCurved, PathType::kLinear, TextureKind::kArtificial, 2);
+  // Once round a circle without turning, back over the start by another way: 100 mm at
+  // least, so that half-way the view no longer overlaps the start (loop closure's case).
+  add("plane loop natural tone 2", SurfaceType::kPlane, PathType::kLoop, TextureKind::kNatural, 2);
+  all.back().simulation.path.length_mm = std::max(length_mm, 100.0);
   if (std::getenv("SKINMAP_BENCH_TEST_CASE") != nullptr) {  // the unit test's tattoo scene
     Case c;
     c.name = "test tattoo";
@@ -398,6 +403,11 @@ int main(int argc, char** argv) {
       report.add({label + ": drift per 10 mm", out.error->drift_mm_per_10mm, "mm", base, "target <= 0.3"});
       report.add({label + ": rotation drift per 10 mm", out.error->drift_deg_per_10mm, "deg", "", "target <= 0.2"});
       report.add({label + ": max translation error", out.error->max_translation_mm, "mm", "", ""});
+      if (c.simulation.path.type == PathType::kLoop && !out.error->frames.empty()) {
+        const PoseError& end = out.error->frames.back();
+        report.add({label + ": error back at the start", end.translation_mm, "mm", "",
+                    std::to_string(out.slam.loops.size()) + " loop(s) closed; " + std::to_string(end.rotation_deg) + " deg"});
+      }
       report.add({label + ": max rotation error", out.error->max_rotation_deg, "deg", "", ""});
       if (out.slam.metric) report.add({label + ": scale error", scale_error, "%", "", "target <= 0.5"});
       // Same run, same map: the scale the square fitted from its corners alone would have

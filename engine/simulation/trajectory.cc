@@ -18,6 +18,7 @@ const char* to_string(PathType type) {
     case PathType::kTilt: return "tilt";
     case PathType::kRotation: return "rotation";
     case PathType::kFreehand: return "freehand";
+    case PathType::kLoop: return "loop";
   }
   return "linear";
 }
@@ -27,8 +28,9 @@ PathType path_type_from_string(const std::string& name) {
   if (name == "tilt") return PathType::kTilt;
   if (name == "rotation") return PathType::kRotation;
   if (name == "freehand") return PathType::kFreehand;
+  if (name == "loop") return PathType::kLoop;
   throw Error(ErrorKind::kInvalidArgument, "choose the probe path", "--path",
-              "'" + name + "' is not one of linear, tilt, rotation, freehand");
+              "'" + name + "' is not one of linear, tilt, rotation, freehand, loop");
 }
 
 std::string TrajectoryOptions::check() const {
@@ -94,6 +96,9 @@ Trajectory::Trajectory(const TrajectoryOptions& options, const Surface& surface,
       roll_ = {sine(3.0 * kDeg, 5.0, 9.0)};
       speed_ = {sine(0.2, 3.0, 6.0)};  // relative speed variation
       break;
+    case PathType::kLoop:
+      speed_ = {sine(0.1, 3.0, 6.0)};
+      break;
   }
   // Frame times: frame 1 comes once the probe has moved first_baseline_mm.
   const double dt = 1.0 / options.fps;
@@ -123,8 +128,14 @@ Rigid3 Trajectory::world_from_camera(double t) const {
   const double y0 = options_.start_yaw_deg * kDeg;
   // Travel along the starting heading, so the yaw swing of a rotation path turns the
   // probe without steering it off the path.
-  const double u = options_.start_uv.x() + s * std::cos(y0) - lateral * std::sin(y0);
-  const double v = options_.start_uv.y() + s * std::sin(y0) + lateral * std::cos(y0);
+  double along = s, across = lateral;
+  if (options_.type == PathType::kLoop) {  // round a circle to the left of the heading
+    const double radius = options_.length_mm / (2.0 * kPi);
+    along = radius * std::sin(s / radius);
+    across = radius * (1.0 - std::cos(s / radius)) + lateral;
+  }
+  const double u = options_.start_uv.x() + along * std::cos(y0) - across * std::sin(y0);
+  const double v = options_.start_uv.y() + along * std::sin(y0) + across * std::cos(y0);
 
   const Eigen::Vector3d n = surface_->normal(u, v);
   const Eigen::Vector3d tu = surface_->tangent_u(u, v);

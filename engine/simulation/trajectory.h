@@ -19,7 +19,10 @@ namespace skinmap::sim {
 
 class Surface;
 
-enum class PathType { kLinear, kTilt, kRotation, kFreehand };
+// kLoop: the probe slides once round a circle of circumference length_mm without
+// turning and ends where it began, so the camera comes back over skin mapped long
+// before by another way (what loop closure is for).
+enum class PathType { kLinear, kTilt, kRotation, kFreehand, kLoop };
 
 const char* to_string(PathType type);
 PathType path_type_from_string(const std::string& name);  // throws kInvalidArgument

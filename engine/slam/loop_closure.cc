@@ -2,7 +2,7 @@
 
 #include <algorithm>
 #include <map>
-#include <set>
+#include <vector>
 
 #include "engine/estimators/triangulation.h"
 #include "engine/slam/map_descriptor_index.h"
@@ -14,12 +14,12 @@ namespace {
 // Links keypoints of keyframe `k` to the `old` points they show (narrow guided search at
 // the keyframe's corrected pose), merging any younger duplicate point. Returns
 // {links, merges}.
-std::pair<int, int> associate_old_points(SkinMap& map, int k, const std::set<int>& old, const ViewGeometry& view,
+std::pair<int, int> associate_old_points(SkinMap& map, int k, const std::vector<char>& old, const ViewGeometry& view,
                                          const TrackingOptions& tracking) {
   const Keyframe& frame = map.keyframe(k);
   std::vector<int> candidates;
   for (int p : points_in_view(map, frame.camera_from_world, view.K, view.width, view.height, 0.0)) {
-    if (old.count(p) != 0) candidates.push_back(p);
+    if (old[static_cast<std::size_t>(p)]) candidates.push_back(p);
   }
   GuidedMatchOptions narrow = tracking.search;
   narrow.window_px = tracking.refine_window_px;
@@ -43,22 +43,26 @@ std::pair<int, int> associate_old_points(SkinMap& map, int k, const std::set<int
 }  // namespace
 
 std::optional<LoopClosureEvent> close_loop(SkinMap& map, int keyframe, const ViewGeometry& view,
-                                           const SlamOptions& options) {
+                                           const SlamOptions& options, MapDescriptorIndex& old_points) {
   const LoopClosureOptions& loop = options.loop_closure;
   const int recent_from = keyframe - loop.min_keyframe_gap + 1;
   if (recent_from <= 0) return std::nullopt;
-  std::set<int> old;
+  std::vector<char> old(static_cast<std::size_t>(map.point_count()), 0);
+  int old_count = 0;
   for (int p = 0; p < map.point_count(); ++p) {
     const MapPoint& point = map.point(p);
     if (!point.valid) continue;
     const bool seen_recently = std::any_of(point.observations.begin(), point.observations.end(),
                                            [&](const MapObservation& o) { return o.keyframe >= recent_from; });
-    if (!seen_recently) old.insert(p);
+    if (!seen_recently) {
+      old[static_cast<std::size_t>(p)] = 1;
+      ++old_count;
+    }
   }
-  if (static_cast<int>(old.size()) < loop.min_inliers) return std::nullopt;
-  const MapDescriptorIndex index(map, options.retrieval, [&](int p) { return old.count(p) != 0; });
+  if (old_count < loop.min_inliers) return std::nullopt;
+  old_points.update(map, old);
   const Keyframe& current = map.keyframe(keyframe);
-  const FrameLocalization found = relocalize_frame(map, index, current.features, view, options.tracking, false);
+  const FrameLocalization found = relocalize_frame(map, old_points, current.features, view, options.tracking, false);
   if (!found.tracked || found.retrieved_inliers < loop.min_inliers ||
       found.retrieved_inliers < loop.min_inlier_ratio * found.retrieved) {
     return std::nullopt;
@@ -66,7 +70,7 @@ std::optional<LoopClosureEvent> close_loop(SkinMap& map, int keyframe, const Vie
   // The earlier keyframe the re-found old points belong to.
   std::map<int, int> votes;
   for (const PointMatch& m : found.inlier_matches) {
-    if (old.count(m.point) == 0) continue;
+    if (!old[static_cast<std::size_t>(m.point)]) continue;
     for (const MapObservation& o : map.point(m.point).observations) ++votes[o.keyframe];
   }
   if (votes.empty()) return std::nullopt;
@@ -97,7 +101,7 @@ std::optional<LoopClosureEvent> close_loop(SkinMap& map, int keyframe, const Vie
     }
     for (int p = 0; p < map.point_count(); ++p) {
       const int k = creator[static_cast<std::size_t>(p)];
-      if (k <= event.old_keyframe || old.count(p) != 0) continue;
+      if (k <= event.old_keyframe || old[static_cast<std::size_t>(p)]) continue;
       map.point(p).position = interpolate(Rigid3::identity(), correction, share(k)) * map.point(p).position;
     }
     for (int k = event.old_keyframe + 1; k <= keyframe; ++k) {

@@ -27,7 +27,9 @@ struct LoopClosureEvent {
   BundleAdjustmentSummary bundle;
 };
 
+// `old_points` is the session's index of old skin, brought up to date here (an index
+// kept across calls rather than one built per call: the old skin only grows).
 std::optional<LoopClosureEvent> close_loop(SkinMap& map, int keyframe, const ViewGeometry& view,
-                                           const SlamOptions& options);
+                                           const SlamOptions& options, MapDescriptorIndex& old_points);
 
 }  // namespace skinmap

@@ -24,44 +24,100 @@ std::string RetrievalOptions::check() const {
 
 struct MapDescriptorIndex::Impl {
   RetrievalOptions options;
-  std::vector<float> data;
-  std::vector<int> point_of_row;
+  // FLANN keeps pointers to the rows, so every block of rows lives as long as the index.
+  std::vector<std::unique_ptr<float[]>> blocks;
+  std::vector<int> point_of_row;                    // by FLANN row id (ids run in order of adding)
+  std::vector<std::vector<std::size_t>> rows_of_point;
+  std::size_t active_rows = 0;
   std::unique_ptr<flann::Index<flann::L2<float>>> index;
+
+  void add(const SkinMap& map, const std::vector<int>& points) {
+    std::size_t rows = 0;
+    for (int p : points) rows += static_cast<std::size_t>(map.point(p).descriptors.rows);
+    if (rows == 0) return;
+    auto block = std::make_unique<float[]>(rows * 128);
+    float* out = block.get();
+    if (rows_of_point.size() < static_cast<std::size_t>(map.point_count())) {
+      rows_of_point.resize(static_cast<std::size_t>(map.point_count()));
+    }
+    for (int p : points) {
+      const cv::Mat& d = map.point(p).descriptors;
+      for (int r = 0; r < d.rows; ++r) {
+        std::copy(d.ptr<float>(r), d.ptr<float>(r) + 128, out);
+        out += 128;
+        rows_of_point[static_cast<std::size_t>(p)].push_back(point_of_row.size());
+        point_of_row.push_back(p);
+      }
+    }
+    const flann::Matrix<float> matrix(block.get(), rows, 128);
+    flann::seed_random(1);  // FLANN's trees are randomised: fix them so results repeat
+    if (!index) {
+      index = std::make_unique<flann::Index<flann::L2<float>>>(matrix, flann::KDTreeIndexParams(options.trees));
+      index->buildIndex();
+    } else {
+      index->addPoints(matrix, 2.0f);
+    }
+    blocks.push_back(std::move(block));
+    active_rows += rows;
+  }
+
+  void remove(int p) {
+    for (std::size_t row : rows_of_point[static_cast<std::size_t>(p)]) index->removePoint(row);
+    active_rows -= rows_of_point[static_cast<std::size_t>(p)].size();
+    rows_of_point[static_cast<std::size_t>(p)].clear();
+  }
 };
+
+namespace {
+
+void check_options(const RetrievalOptions& options) {
+  if (const std::string bad = options.check(); !bad.empty()) {
+    throw Error(ErrorKind::kInvalidArgument, "map descriptor index", "RetrievalOptions", bad);
+  }
+}
+
+}  // namespace
+
+MapDescriptorIndex::MapDescriptorIndex(const RetrievalOptions& options) : impl_(std::make_unique<Impl>()) {
+  check_options(options);
+  impl_->options = options;
+}
 
 MapDescriptorIndex::MapDescriptorIndex(const SkinMap& map, const RetrievalOptions& options,
                                        const std::function<bool(int point)>& include)
     : impl_(std::make_unique<Impl>()) {
-  if (const std::string bad = options.check(); !bad.empty()) {
-    throw Error(ErrorKind::kInvalidArgument, "map descriptor index", "RetrievalOptions", bad);
-  }
+  check_options(options);
   impl_->options = options;
+  std::vector<int> points;
   for (int p = 0; p < map.point_count(); ++p) {
     const MapPoint& point = map.point(p);
-    if (!point.valid || (include && !include(p))) continue;
-    for (int r = 0; r < point.descriptors.rows; ++r) {
-      const float* row = point.descriptors.ptr<float>(r);
-      impl_->data.insert(impl_->data.end(), row, row + 128);
-      impl_->point_of_row.push_back(p);
-    }
+    if (point.valid && (!include || include(p))) points.push_back(p);
   }
-  if (impl_->point_of_row.empty()) return;
-  flann::Matrix<float> matrix(impl_->data.data(), impl_->point_of_row.size(), 128);
-  flann::seed_random(1);  // FLANN's trees are randomised: fix them so results repeat
-  impl_->index = std::make_unique<flann::Index<flann::L2<float>>>(matrix, flann::KDTreeIndexParams(options.trees));
-  impl_->index->buildIndex();
+  impl_->add(map, points);
 }
 
 MapDescriptorIndex::~MapDescriptorIndex() = default;
 
-std::size_t MapDescriptorIndex::descriptor_count() const { return impl_->point_of_row.size(); }
+void MapDescriptorIndex::update(const SkinMap& map, const std::vector<char>& wanted) {
+  impl_->rows_of_point.resize(std::max(impl_->rows_of_point.size(), static_cast<std::size_t>(map.point_count())));
+  std::vector<int> added;
+  for (int p = 0; p < map.point_count(); ++p) {
+    const bool want = map.point(p).valid && static_cast<std::size_t>(p) < wanted.size() && wanted[static_cast<std::size_t>(p)];
+    const bool held = !impl_->rows_of_point[static_cast<std::size_t>(p)].empty();
+    if (want && !held) added.push_back(p);
+    if (!want && held) impl_->remove(p);
+  }
+  impl_->add(map, added);
+}
+
+std::size_t MapDescriptorIndex::descriptor_count() const { return impl_->active_rows; }
 
 std::vector<PointMatch> MapDescriptorIndex::retrieve(const FrameFeatures& features) const {
   std::vector<PointMatch> accepted;
-  if (!impl_->index || features.size() == 0) return accepted;
+  if (!impl_->index || impl_->active_rows == 0 || features.size() == 0) return accepted;
   const RetrievalOptions& o = impl_->options;
   const int rows = static_cast<int>(features.size());
-  const int k = std::min<int>(o.neighbours, static_cast<int>(impl_->point_of_row.size()));
+  const int k = std::min<int>(o.neighbours, static_cast<int>(impl_->active_rows));
   cv::Mat queries = features.descriptors.isContinuous() ? features.descriptors : features.descriptors.clone();
   flann::Matrix<float> query(queries.ptr<float>(), static_cast<std::size_t>(rows), 128);
   std::vector<int> indices(static_cast<std::size_t>(rows * k));

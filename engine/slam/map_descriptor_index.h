@@ -43,9 +43,17 @@ class MapDescriptorIndex {
   // empty). Deterministic for the same map.
   MapDescriptorIndex(const SkinMap& map, const RetrievalOptions& options,
                      const std::function<bool(int point)>& include = {});
+  // An index that grows with the map: empty until update() is called.
+  explicit MapDescriptorIndex(const RetrievalOptions& options);
   ~MapDescriptorIndex();
   MapDescriptorIndex(const MapDescriptorIndex&) = delete;
   MapDescriptorIndex& operator=(const MapDescriptorIndex&) = delete;
+
+  // Makes the index hold exactly the valid points with `wanted[p]` set: rows are added
+  // for newly wanted points and removed for the others, so a set that changes a little
+  // at a time costs little (the trees are rebuilt only when the rows have doubled).
+  // Deterministic for the same sequence of maps.
+  void update(const SkinMap& map, const std::vector<char>& wanted);
 
   std::size_t descriptor_count() const;
   // Correspondences accepted by the criterion, one per keypoint at most and one per point.

@@ -198,7 +198,8 @@ class SessionSlam {
       frame.keyframe = true;
       if (options_.loop_closure.enabled && extension.keyframe % options_.loop_closure.check_every == 0) {
         start = Clock::now();
-        if (auto loop = close_loop(map(), extension.keyframe, view_, options_)) {
+        if (!old_skin_index_) old_skin_index_ = std::make_unique<MapDescriptorIndex>(options_.retrieval);
+        if (auto loop = close_loop(map(), extension.keyframe, view_, options_, *old_skin_index_)) {
           result_.loops.push_back(*loop);
           reset_velocity_ = true;
           log(LogLevel::kInfo, "slam.loop_closed",
@@ -364,6 +365,7 @@ class SessionSlam {
   std::vector<FrameRecord> records_;
   std::vector<std::optional<ScaleMarkerDetection>> marker_sightings_;
   std::unique_ptr<MapDescriptorIndex> index_;
+  std::unique_ptr<MapDescriptorIndex> old_skin_index_;  // loop detection's, grown as skin gets old
   int index_keyframes_ = -1;
   Rigid3 last_tracked_pose_;
   int lost_ = 0;

@@ -109,7 +109,7 @@ CommandRunner add_simulate_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_flag("--probe-moves-hairs", o.texture.probe_moves_hairs,
                 "Hairs touched by the transducer face are dragged flat along its travel (natural skin)");
   cmd->add_option("--texel-mm", o.texture.texel_mm, "Texture resolution")->capture_default_str();
-  cmd->add_option("--path", a->path, "linear, tilt, rotation or freehand")->capture_default_str();
+  cmd->add_option("--path", a->path, "linear, tilt, rotation, freehand or loop (once round a circle of the length)")->capture_default_str();
   cmd->add_option("--frames", o.path.frames, "Number of frames (0: from --length-mm)")->capture_default_str();
   cmd->add_option("--length-mm", o.path.length_mm, "Scan length (60-120 in the thesis)")->capture_default_str();
   cmd->add_option("--speed", o.path.speed_mm_s, "Probe speed, mm/s")->capture_default_str();

@@ -488,6 +488,22 @@ TEST(Simulate, SkinTextureIsDefinedByPositionSoAnyRegionAgrees) {
   EXPECT_GT(seeds, 500.0);
 }
 
+TEST(Simulate, LoopPathComesBackToItsStartWithoutTurning) {
+  SimulationOptions o = small_options(SurfaceType::kPlane, 80.0);
+  o.path.type = PathType::kLoop;
+  const SimulatedScene scene(o);
+  const Rigid3 first = scene.world_from_camera(0), last = scene.world_from_camera(scene.frame_count() - 1);
+  double farthest = 0.0, turned = 0.0;
+  for (std::size_t i = 0; i < scene.frame_count(); ++i) {
+    const Rigid3 pose = scene.world_from_camera(i);
+    farthest = std::max(farthest, (pose.translation - first.translation).norm());
+    turned = std::max(turned, pose.rotation.angularDistance(first.rotation));
+  }
+  EXPECT_LT((last.translation - first.translation).norm(), 1.5);  // one frame step and the hand's variation
+  EXPECT_NEAR(farthest, 80.0 / kPi, 1.0);                          // the circle's diameter
+  EXPECT_LT(turned * 180.0 / kPi, 1.5);                             // tremor only
+}
+
 TEST(Simulate, BadOptionsNameTheField) {
   SimulationOptions o;
   o.texture.tone = 5;

@@ -1,5 +1,6 @@
 #include "engine/slam/map_descriptor_index.h"
 
+#include <algorithm>
 #include <random>
 
 #include "engine/core/error.h"
@@ -82,6 +83,29 @@ TEST(MapDescriptorIndex, IndexesOnlyTheChosenPoints) {
   const MapDescriptorIndex index(w.map, RetrievalOptions{}, [](int p) { return p % 4 == 0; });
   EXPECT_EQ(index.descriptor_count(), 200u);
   for (const PointMatch& m : index.retrieve(w.query)) EXPECT_EQ(m.point % 4, 0);
+}
+
+TEST(MapDescriptorIndex, AGrowingIndexFindsWhatAFreshIndexOverTheSameSetFinds) {
+  const DescriptorWorld w = make_world(2000, 6.0, 3);
+  // The set grows in steps (skin getting old) and loses some points again (seen anew).
+  MapDescriptorIndex growing{RetrievalOptions{}};
+  std::vector<char> wanted(2000, 0);
+  for (int step = 1; step <= 4; ++step) {
+    for (int p = 0; p < 500 * step; ++p) wanted[static_cast<std::size_t>(p)] = 1;
+    for (int p = 0; p < 500 * step; p += 7) wanted[static_cast<std::size_t>(p)] = step % 2 == 0 ? 0 : 1;
+    growing.update(w.map, wanted);
+  }
+  const MapDescriptorIndex fresh(w.map, RetrievalOptions{}, [&](int p) { return wanted[static_cast<std::size_t>(p)] != 0; });
+  EXPECT_EQ(growing.descriptor_count(), fresh.descriptor_count());
+  const std::vector<PointMatch> a = growing.retrieve(w.query), b = fresh.retrieve(w.query);
+  for (const PointMatch& m : a) EXPECT_TRUE(wanted[static_cast<std::size_t>(m.point)]) << m.point;
+  std::size_t same = 0;
+  for (const PointMatch& m : a) {
+    same += std::count_if(b.begin(), b.end(), [&](const PointMatch& n) { return n.keypoint == m.keypoint && n.point == m.point; });
+  }
+  EXPECT_GT(b.size(), 800u);
+  EXPECT_GT(static_cast<double>(same), 0.97 * static_cast<double>(b.size()));
+  EXPECT_GT(precision(a, w.truth), 0.98);
 }
 
 TEST(MapDescriptorIndex, RejectsBadOptions) {
