@@ -79,6 +79,16 @@ struct SquareCornerCost {
   Eigen::Vector2d observed;
 };
 
+ceres::Solver::Summary solve_small(ceres::Problem& problem) {
+  ceres::Solver::Options options;
+  options.linear_solver_type = ceres::DENSE_QR;
+  options.max_num_iterations = 50;
+  options.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
+  return summary;
+}
+
 // The standard error of log(side), which is the side's relative error, with the
 // residual variance taken from the fit (corners' noise is not known beforehand).
 double side_relative_error(ceres::Problem& problem, const double* log_side, const ceres::Solver::Summary& summary) {
@@ -216,12 +226,7 @@ std::optional<SingleFit> fit_once(const std::vector<MarkerSighting>& sightings, 
           new ceres::HuberLoss(1.0), square_pose, &log_side);
     }
   }
-  ceres::Solver::Options options;
-  options.linear_solver_type = ceres::DENSE_QR;
-  options.max_num_iterations = 50;
-  options.logging_type = ceres::SILENT;
-  ceres::Solver::Summary summary;
-  ceres::Solve(options, &problem, &summary);
+  const ceres::Solver::Summary summary = solve_small(problem);
   fit.side = std::exp(log_side);
   fit.side_relative_error = side_relative_error(problem, &log_side, summary);
   double angle_axis_rotation[9];
@@ -321,12 +326,7 @@ std::optional<SingleFit> fit_once_on_plane(const std::vector<MarkerSighting>& si
                                new ceres::HuberLoss(1.0), params, &log_side);
     }
   }
-  ceres::Solver::Options options;
-  options.linear_solver_type = ceres::DENSE_QR;
-  options.max_num_iterations = 50;
-  options.logging_type = ceres::SILENT;
-  ceres::Solver::Summary summary;
-  ceres::Solve(options, &problem, &summary);
+  const ceres::Solver::Summary summary = solve_small(problem);
   fit.side = std::exp(log_side);
   // The side scales with the plane's depth, so the plane's own uncertainty adds in.
   const double from_corners = side_relative_error(problem, &log_side, summary);
