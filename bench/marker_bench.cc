@@ -16,10 +16,11 @@
 // neither way unless the detection is wrong.
 //
 // Usage: bench_marker [--quick] [--data DIR] [--results DIR] [--dump DIR] [--cache DIR]
-//                     [--only SUBSTRING] [--no-baseline]
+//                     [--only SUBSTRING] [--no-baseline] [--verbose]
 //   --dump writes every miss and false detection (whole frame and a magnified crop);
 //   --cache keeps rendered frames between runs; --only and --no-baseline narrow the run
-//   (no results are written then); --frame N evaluates only frame N of each group.
+//   (no results are written then); --frame N evaluates only frame N of each group;
+//   --verbose prints every detection and miss.
 #include <algorithm>
 #include <cctype>
 #include <chrono>
@@ -336,6 +337,8 @@ void dump(const fs::path& dir, const std::string& tag, const Frame& f, const std
   cv::imwrite((dir / name).string(), colour);
 }
 
+bool g_verbose = false;  // --verbose: one line per frame
+
 Tally evaluate(const Group& group, const Detector& detector, const fs::path& dump_dir, const std::string& tag) {
   Tally t;
   for (const Frame& f : group.frames) {
@@ -364,6 +367,17 @@ Tally evaluate(const Group& group, const Detector& detector, const fs::path& dum
       }
     } else if (f.view == Frame::View::kWhole) {
       bad = true;
+    }
+    if (g_verbose && (found || f.view == Frame::View::kWhole)) {
+      const double side = (f.corners[0] - f.corners[1]).norm();
+      std::printf("    %s %s: %s", tag.c_str(), f.label.c_str(),
+                  !found ? "miss" : bad ? "FALSE" : f.view == Frame::View::kWhole ? "hit" : "partial hit");
+      if (found) {
+        std::printf(" error %.2f px (side %.1f) confidence %.2f support %.2f rms %.2f satellites %d",
+                    f.view == Frame::View::kNone ? -1.0 : marker_corner_distance(f.corners, found->corners), side,
+                    found->confidence, found->edge_support, found->edge_rms_px, found->satellites_found);
+      }
+      std::printf("\n");
     }
     if (bad && !dump_dir.empty()) dump(dump_dir, tag + "_" + (found ? "false" : "miss"), f, found);
   }
@@ -560,6 +574,7 @@ int main(int argc, char** argv) {
     else if (i + 1 < argc && std::strcmp(argv[i], "--cache") == 0) cache_dir = argv[++i];
     else if (i + 1 < argc && std::strcmp(argv[i], "--only") == 0) only = argv[++i];
     else if (std::strcmp(argv[i], "--no-baseline") == 0) baseline = false;
+    else if (std::strcmp(argv[i], "--verbose") == 0) g_verbose = true;
     else if (i + 1 < argc && std::strcmp(argv[i], "--frame") == 0) frame_only = std::string(" frame ") + argv[++i];
   }
   const double load_start = load_average();

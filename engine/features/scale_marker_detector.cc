@@ -83,6 +83,17 @@ std::pair<double, double> side_range(const Corners& c) {
   return {shortest, longest};
 }
 
+// Largest |cos| of the four corner angles: 0 for a rectangle. A square seen 45 degrees
+// obliquely still has corners within 60 to 120 degrees.
+double max_corner_cosine(const Corners& c) {
+  double worst = 0.0;
+  for (std::size_t i = 0; i < 4; ++i) {
+    const Eigen::Vector2d a = (c[(i + 3) % 4] - c[i]).normalized(), b = (c[(i + 1) % 4] - c[i]).normalized();
+    worst = std::max(worst, std::abs(a.dot(b)));
+  }
+  return worst;
+}
+
 // Orders four corners clockwise (image y down) from the one nearest the top-left.
 Corners order_corners(Corners c) {
   const Eigen::Vector2d centre = centre_of(c);
@@ -303,6 +314,26 @@ std::optional<std::pair<double, double>> ink_and_skin(const cv::Mat& smooth, con
   return std::pair{ink, skin};
 }
 
+// Ink and skin levels along one side (median just inside, upper quartile just outside):
+// light from a gel reflection on one side of the marker lifts the skin there far above
+// the other sides'. The square's own levels where the side's are not clearly apart.
+std::pair<double, double> side_levels(const cv::Mat& smooth, const Eigen::Vector2d& a, const Eigen::Vector2d& b,
+                                      const Eigen::Vector2d& outward, double offset, double ink, double skin) {
+  std::vector<double> inside, outside;
+  for (int k = 0; k < 16; ++k) {
+    const Eigen::Vector2d p = a + (b - a) * (0.1 + 0.8 * k / 15.0);
+    const double i = sample(smooth, p - offset * outward), o = sample(smooth, p + offset * outward);
+    if (!std::isnan(i)) inside.push_back(i);
+    if (!std::isnan(o)) outside.push_back(o);
+  }
+  if (inside.size() < 8 || outside.size() < 8) return {ink, skin};
+  std::nth_element(inside.begin(), inside.begin() + static_cast<long>(inside.size() / 2), inside.end());
+  std::nth_element(outside.begin(), outside.begin() + static_cast<long>(outside.size() * 3 / 4), outside.end());
+  const double side_ink = inside[inside.size() / 2], side_skin = outside[outside.size() * 3 / 4];
+  if (!(side_skin - side_ink > 15.0)) return {ink, skin};
+  return {side_ink, side_skin};
+}
+
 // Sub-pixel corners of a candidate from its four fitted sides: a wide search around
 // the rough outline, then a narrow one around the first fit.
 std::optional<Refined> refine(const cv::Mat& smooth, const Corners& rough, const ScaleMarkerOptions& options) {
@@ -323,7 +354,8 @@ std::optional<Refined> refine(const cv::Mat& smooth, const Corners& rough, const
       const Eigen::Vector2d& b = current[(s + 1) % 4];
       Eigen::Vector2d outward = Eigen::Vector2d(-(b - a).y(), (b - a).x()).normalized();
       if (outward.dot(0.5 * (a + b) - centre) < 0.0) outward = -outward;
-      const SideFit fit = fit_side(smooth, a, b, outward, window, ink, skin);
+      const auto [side_ink, side_skin] = side_levels(smooth, a, b, outward, std::max(3.0, 0.12 * longest), ink, skin);
+      const SideFit fit = fit_side(smooth, a, b, outward, window, side_ink, side_skin);
       if (fit.support < options.min_side_support) return std::nullopt;
       lines[s] = fit.line;
       support += fit.support / 4.0;
@@ -346,7 +378,8 @@ std::optional<Refined> refine(const cv::Mat& smooth, const Corners& rough, const
   result.corners = current;
   result.ink = ink;
   result.skin = skin;
-  mean_over(smooth, unit_square_homography(current), 0.1, 0.9, 10, &result.ink_fill, mid);
+  const cv::Matx33d H = unit_square_homography(current);
+  mean_over(smooth, H, 0.1, 0.9, 10, &result.ink_fill, mid);
   return result;
 }
 
@@ -450,6 +483,24 @@ int satellites_by_darkness(const cv::Mat& smooth, const cv::Matx33d& A, double i
   return best;
 }
 
+// Fraction of ink-dark samples (below `mid`) around a square (unit frame of A), out to
+// the satellites and beyond: a few hundredths on plain skin (the satellites, hairs), far
+// more on a tattoo.
+double ink_density_around(const cv::Mat& smooth, const cv::Matx33d& A, double mid) {
+  int dark = 0, n = 0;
+  for (int i = 0; i < 16; ++i) {
+    for (int j = 0; j < 16; ++j) {
+      const double u = -1.5 + 4.0 * (i + 0.5) / 16.0, v = -1.5 + 4.0 * (j + 0.5) / 16.0;
+      if (u > -0.25 && u < 1.25 && v > -0.25 && v < 1.25) continue;
+      const double w = sample(smooth, map(A, u, v));
+      if (std::isnan(w)) continue;
+      ++n;
+      if (w < mid) ++dark;
+    }
+  }
+  return n > 0 ? static_cast<double>(dark) / n : 0.0;
+}
+
 // Erosion depths tried (px): none, then doubling from 2 px up to a quarter of
 // the largest square, and no deeper than the ink's deepest point.
 std::vector<float> erosion_depths(const ScaleMarkerOptions& options, double deepest) {
@@ -458,6 +509,63 @@ std::vector<float> erosion_depths(const ScaleMarkerOptions& options, double deep
     depths.push_back(static_cast<float>(t));
   }
   return depths;
+}
+
+// Candidates and dark blobs of one ink mask, at every erosion depth.
+void collect_candidates(const cv::Mat& dark, const ScaleMarkerOptions& options, std::vector<DarkBlob>* blobs,
+                        std::vector<std::pair<Corners, float>>& candidates) {
+  cv::Mat depth;
+  cv::distanceTransform(dark, depth, cv::DIST_L2, cv::DIST_MASK_3);
+  double deepest = 0.0;
+  cv::minMaxLoc(depth, nullptr, &deepest);
+  cv::Mat mask;
+  for (const float t : erosion_depths(options, deepest)) {
+    if (t == 0.0f) {
+      mask = dark;
+    } else {
+      cv::compare(depth, t, mask, cv::CMP_GT);
+    }
+    std::vector<std::vector<cv::Point>> contours;
+    std::vector<cv::Vec4i> hierarchy;
+    cv::findContours(mask, contours, hierarchy, cv::RETR_CCOMP, cv::CHAIN_APPROX_SIMPLE);
+    for (std::size_t c = 0; c < contours.size(); ++c) {
+      if (hierarchy[c][3] >= 0) continue;  // a hole's outline
+      const cv::Moments m = cv::moments(contours[c]);
+      if (m.m00 < 2.0) continue;
+      const double grown_side = std::sqrt(m.m00) + 2.0 * t;
+      if (blobs != nullptr && quadrilateral_like(contours[c], m.m00)) {
+        blobs->push_back({grown_side * grown_side, Eigen::Vector2d(m.m10 / m.m00, m.m01 / m.m00)});
+      }
+      if (grown_side < 0.8 * options.min_side_px || grown_side > 1.2 * options.max_side_px || m.m00 < 16.0) continue;
+      std::vector<cv::Point> hull, quad;
+      cv::convexHull(contours[c], hull);
+      cv::approxPolyDP(hull, quad, 0.06 * cv::arcLength(hull, true), true);
+      if (quad.size() != 4 || !cv::isContourConvex(quad)) continue;
+      if (m.m00 < 0.8 * cv::contourArea(quad)) continue;  // not a filled quadrilateral
+      Corners eroded;
+      for (std::size_t i = 0; i < 4; ++i) eroded[i] = Eigen::Vector2d(quad[i].x, quad[i].y);
+      const auto rough = grow(eroded, t);
+      if (!rough) continue;
+      const auto [shortest, longest] = side_range(*rough);
+      if (shortest < options.min_side_px || longest > options.max_side_px || longest > 1.6 * shortest) continue;
+      candidates.emplace_back(*rough, t);
+    }
+  }
+}
+
+// Ink mask against the local skin level: pixels darker than 60% of the brightest grey
+// (after averaging 4x4 blocks, which removes small glints) within about 22 px.
+cv::Mat darker_than_local_skin(const cv::Mat& grey) {
+  cv::Mat small, bright;
+  cv::resize(grey, small, cv::Size((grey.cols + 3) / 4, (grey.rows + 3) / 4), 0, 0, cv::INTER_AREA);
+  cv::dilate(small, bright, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(11, 11)));
+  cv::blur(bright, bright, cv::Size(5, 5));
+  cv::resize(bright, bright, grey.size(), 0, 0, cv::INTER_LINEAR);
+  cv::Mat grey16, threshold16, dark;
+  bright.convertTo(threshold16, CV_16S, 0.6);
+  grey.convertTo(grey16, CV_16S);
+  cv::compare(grey16, threshold16, dark, cv::CMP_LT);
+  return dark;
 }
 
 }  // namespace
@@ -499,46 +607,13 @@ std::optional<ScaleMarkerDetection> detect_scale_marker(const cv::Mat& grey, con
   cv::Mat dark;
   const int block = std::max(31, static_cast<int>(options.max_side_px) | 1);
   cv::adaptiveThreshold(grey, dark, 255, cv::ADAPTIVE_THRESH_MEAN_C, cv::THRESH_BINARY_INV, block, 25);
-  cv::Mat depth;
-  cv::distanceTransform(dark, depth, cv::DIST_L2, cv::DIST_MASK_3);
-  double deepest = 0.0;
-  cv::minMaxLoc(depth, nullptr, &deepest);
-
   std::vector<DarkBlob> blobs;
   std::vector<std::pair<Corners, float>> candidates;
-  cv::Mat mask;
-  for (const float t : erosion_depths(options, deepest)) {
-    if (t == 0.0f) {
-      mask = dark;
-    } else {
-      cv::compare(depth, t, mask, cv::CMP_GT);
-    }
-    std::vector<std::vector<cv::Point>> contours;
-    std::vector<cv::Vec4i> hierarchy;
-    cv::findContours(mask, contours, hierarchy, cv::RETR_CCOMP, cv::CHAIN_APPROX_SIMPLE);
-    for (std::size_t c = 0; c < contours.size(); ++c) {
-      if (hierarchy[c][3] >= 0) continue;  // a hole's outline
-      const cv::Moments m = cv::moments(contours[c]);
-      if (m.m00 < 2.0) continue;
-      const double grown_side = std::sqrt(m.m00) + 2.0 * t;
-      if (quadrilateral_like(contours[c], m.m00)) {
-        blobs.push_back({grown_side * grown_side, Eigen::Vector2d(m.m10 / m.m00, m.m01 / m.m00)});
-      }
-      if (grown_side < 0.8 * options.min_side_px || grown_side > 1.2 * options.max_side_px || m.m00 < 16.0) continue;
-      std::vector<cv::Point> hull, quad;
-      cv::convexHull(contours[c], hull);
-      cv::approxPolyDP(hull, quad, 0.06 * cv::arcLength(hull, true), true);
-      if (quad.size() != 4 || !cv::isContourConvex(quad)) continue;
-      if (m.m00 < 0.8 * cv::contourArea(quad)) continue;  // not a filled quadrilateral
-      Corners eroded;
-      for (std::size_t i = 0; i < 4; ++i) eroded[i] = Eigen::Vector2d(quad[i].x, quad[i].y);
-      const auto rough = grow(eroded, t);
-      if (!rough) continue;
-      const auto [shortest, longest] = side_range(*rough);
-      if (shortest < options.min_side_px || longest > options.max_side_px || longest > 1.6 * shortest) continue;
-      candidates.emplace_back(*rough, t);
-    }
-  }
+  collect_candidates(dark, options, &blobs, candidates);
+  // Where ink is dense around the square (a tattoo's dots), the local mean falls to the
+  // ink's own grey and the adaptive mask loses the square: ink against the local skin
+  // level finds it.
+  collect_candidates(darker_than_local_skin(grey), options, &blobs, candidates);
 
   std::sort(blobs.begin(), blobs.end(), [](const DarkBlob& a, const DarkBlob& b) { return a.centroid.x() < b.centroid.x(); });
   cv::Mat smooth;
@@ -552,23 +627,21 @@ std::optional<ScaleMarkerDetection> detect_scale_marker(const cv::Mat& grey, con
                     [&](const Eigen::Vector2d& v) { return (v - rough_centre).norm() < 0.1 * rough_side; })) {
       continue;
     }
-    // Satellites first (cheap): most dark quadrilaterals on skin have none. Where the
-    // ink mask loses them (dark skin, glints), their darkness at a layout's places.
-    const int rough_sat = count_satellites(unit_square_affine(rough), polygon_area(rough), rough_side, blobs, options);
+    // Every candidate is refined before its satellites are looked for: in the rough
+    // outline's frame, satellites that the mask merged with tattoo ink or that glints cut
+    // are too far off their places to be found by darkness.
     if (smooth.empty()) {
       grey.convertTo(smooth, CV_32F);
       cv::GaussianBlur(smooth, smooth, cv::Size(0, 0), 1.0);
-    }
-    if (rough_sat < options.min_satellites) {
-      const auto level = ink_and_skin(smooth, rough);
-      if (!level || satellites_by_darkness(smooth, unit_square_affine(rough), level->first, level->second, options) < 4) {
-        continue;
-      }
     }
     const auto refined = refine(smooth, rough, options);
     if (!refined) continue;
     verified.push_back(rough_centre);
     if (refined->ink_fill < 0.6) continue;  // glints and reflections cover the rest
+    // A side found on less than half its length needs the square filled with ink: the
+    // sides of a cluster of dots are tangents to a few of them with skin between.
+    if (refined->min_support < 0.45 && refined->ink_fill < 0.9) continue;
+    if (max_corner_cosine(refined->corners) > 0.5) continue;  // a kite of dots, not a square seen obliquely
     const double area = polygon_area(refined->corners);
     // A satellite of a marker whose main square was missed looks like a marker itself,
     // with dots or the other satellites around it: the main square gives it away.
@@ -580,8 +653,16 @@ std::optional<ScaleMarkerDetection> detect_scale_marker(const cv::Mat& grey, con
       continue;
     }
     const cv::Matx33d affine = unit_square_affine(refined->corners);
+    const double density = ink_density_around(smooth, affine, 0.5 * (refined->ink + refined->skin));
+    // On a tattoo, below three times the smallest side, the satellites are the size of
+    // its dots and clusters of dots form small squares with satellites of their own.
+    if (density > 0.15 && std::sqrt(area) < 3.0 * options.min_side_px) continue;
     int satellites = count_satellites(affine, area, std::sqrt(area), blobs, options);
-    if (satellites < 4 && satellites_by_darkness(smooth, affine, refined->ink, refined->skin, options) == 4) satellites = 4;
+    // By darkness only where the satellites are large enough not to be single dots.
+    if (satellites < 4 && std::sqrt(area) >= 2.5 * options.min_side_px &&
+        satellites_by_darkness(smooth, affine, refined->ink, refined->skin, options) == 4) {
+      satellites = 4;
+    }
     if (satellites < options.min_satellites) continue;
     const auto [shortest, longest] = side_range(refined->corners);
     const double contrast = std::clamp((refined->skin - refined->ink) / 60.0, 0.0, 1.0);

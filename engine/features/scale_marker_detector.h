@@ -1,19 +1,27 @@
 // Automatic detection of the scale marker (thesis 2.2.5, marked by hand there): a black
 // square of known side with four smaller squares around it, stuck on the skin.
 //
-// Candidates are dark convex quadrilaterals in the adaptive-threshold ink mask and in
-// its erosions at several depths (from the distance transform): erosion cuts the ink
-// off dots, skin lines and hairs that touch the square, which a contour alone would
-// merge with it, and the eroded square, grown back by the depth, is the candidate.
+// Candidates are dark convex quadrilaterals in two ink masks - adaptive (ink darker than
+// the local mean) and against the local skin level (on a tattoo the dots pull the local
+// mean down to the ink's grey) - and in their erosions at several depths (from the
+// distance transform): erosion cuts the ink off dots, skin lines and hairs that touch the
+// square, which a contour alone would merge with it, and the eroded square, grown back
+// by the depth, is the candidate.
 // Each candidate is then verified on the grey image itself, not on any mask: every side
 // is fitted as a line to sub-pixel gradient edge points found across it, with RANSAC
-// along the side, so glints, gel lumps and touching blobs that bend part of an edge are
-// outliers rather than a bent corner; the corners are the intersections of the lines.
+// along the side and the ink and skin levels of that side (a gel reflection lights one
+// side of the marker far more than the others), so glints, gel lumps and touching blobs
+// that bend part of an edge are outliers rather than a bent corner; the corners are the
+// intersections of the lines. A side supported on less than half its length needs the
+// square solidly inked, and the corners must be those of a square seen at most ~45
+// degrees obliquely: the sides of a cluster of dots are tangents across skin.
 // Satellites are dark quadrilateral blobs (at any erosion depth; dots are not) in the
 // refined square's own (affine) frame in a symmetric layout on its axes or diagonals,
-// so sticker prints of either kind work; where the mask loses them (dark skin, glints)
-// all four must be dark, and darker than around them, at one layout's places. A square
-// with a much larger dark quadrilateral next to it is a satellite, not the marker.
+// so sticker prints of either kind work; where the mask loses them (dark skin, glints,
+// tattoo ink) all four must be dark, and darker than around them, at one layout's
+// places. A square with a much larger dark quadrilateral next to it is a satellite, not
+// the marker. Amid dense ink (a tattoo) squares under three times `min_side_px` are not
+// taken: their satellites would be the size of the tattoo's dots.
 #pragma once
 
 #include <array>
@@ -38,8 +46,8 @@ struct ScaleMarkerOptions {
   // Satellites that must be found (of 4): allows one hidden by a hair or a glint.
   int min_satellites = 3;
   // Fraction of points along each side that must lie on its fitted edge line: a side
-  // half covered by touching ink or a glint still locates the corner.
-  double min_side_support = 0.45;
+  // three quarters covered by touching ink or a glint still locates the corner.
+  double min_side_support = 0.25;
   // Reported confidence below this is no detection.
   double min_confidence = 0.5;
 

@@ -106,6 +106,62 @@ TEST(ScaleMarkerDetector, NoFalseDetectionsOnRealSkin) {
   EXPECT_EQ(detections, 0);
 }
 
+TEST(ScaleMarkerDetector, FindsTheMarkerOnTheRealTattooSample) {
+  // The sample session's skin is a "temporary tattoo" of black dots as dark as the ink,
+  // touching the square and its satellites, on a cylinder of radius R whose texture
+  // coordinates are (x, R atan2(y, R - z)).
+  SKINMAP_REQUIRE_SHARED_DATA(dir, "sessions/cylinder-artificial-freehand");
+  SessionBundle bundle = SessionBundle::open(dir, {}, Progress::none());
+  const CameraModel camera = camera_model(bundle.session());
+  const nlohmann::json& truth = bundle.ground_truth()->extra;
+  const nlohmann::json& marker = truth["marker"];
+  const double radius = truth["surface"]["radius_mm"].get<double>();
+  sim::ScaleMarker m;
+  m.center_uv = Eigen::Vector2d(marker["skin_uv_mm"][0].get<double>(), marker["skin_uv_mm"][1].get<double>());
+  m.rotation_deg = marker["rotation_deg"].get<double>();
+  m.size_mm = marker["size_mm"].get<double>();
+  m.satellite_mm = marker["satellites"]["size_mm"].get<double>();
+  m.satellite_offset_mm = marker["satellites"]["centres_uv_offset_mm"].get<double>();
+  int whole = 0, hits = 0, false_detections = 0;
+  double worst = 0.0;
+  for (std::size_t i = 0; i < bundle.frame_count(); ++i) {
+    const Rigid3 camera_from_world = bundle.ground_truth()->world_from_camera[i].inverse();
+    bool all_in = true, any_in = false;
+    std::array<Eigen::Vector2d, 4> corners;
+    const auto squares = m.squares_uv();
+    for (std::size_t s = 0; s < squares.size(); ++s) {
+      for (std::size_t c = 0; c < 4; ++c) {
+        const double a = squares[s][c].y() / radius;
+        const Eigen::Vector3d p(squares[s][c].x(), radius * std::sin(a), radius - radius * std::cos(a));
+        const auto px = camera.project(camera_from_world * p);
+        all_in = all_in && px && camera.in_image(*px, 3.0);
+        if (s == 0 && px) {
+          corners[c] = *px;
+          any_in = any_in || camera.in_image(*px, 0.0);
+        }
+      }
+    }
+    cv::Mat grey;
+    cv::cvtColor(bundle.camera_frame(i), grey, cv::COLOR_BGR2GRAY);
+    const auto found = detect_scale_marker(grey, ScaleMarkerOptions{});
+    if (all_in) ++whole;
+    if (!found) continue;
+    const double error = any_in ? marker_corner_distance(corners, found->corners) : 1e9;
+    if (error > 0.2 * (corners[0] - corners[1]).norm()) {
+      ++false_detections;
+    } else if (all_in) {
+      ++hits;
+      worst = std::max(worst, error);
+    }
+  }
+  std::printf("[ measure ] whole marker in %d frames, found in %d, false %d, worst corner error %.2f px\n", whole, hits,
+              false_detections, worst);
+  ASSERT_GE(whole, 3);
+  EXPECT_EQ(hits, whole);
+  EXPECT_EQ(false_detections, 0);
+  EXPECT_LT(worst, 3.0);  // measured 2.63 px: dots touching a side
+}
+
 // A marker drawn at 8x resolution and averaged down, so its corners are known to 1/8 px,
 // with whatever else `extra` draws (in full-resolution pixel units) before the blur.
 struct DrawnMarker {
@@ -120,9 +176,11 @@ struct DrawnMarker {
   Eigen::Vector2d point(double u, double v) const {
     return {cx + std::cos(angle) * u - std::sin(angle) * v, cy + std::sin(angle) * u + std::cos(angle) * v};
   }
-  cv::Mat render(const std::function<void(cv::Mat&, int)>& extra = {}) const {
+  cv::Mat render(const std::function<void(cv::Mat&, int)>& extra = {},
+               const std::function<void(cv::Mat&, int)>& background = {}) const {
     const int scale = 8;
     cv::Mat big(480 * scale, 640 * scale, CV_8U, cv::Scalar(170));
+    if (background) background(big, scale);
     auto at = [&](const Eigen::Vector2d& p) {
       return cv::Point(cvRound(p.x() * scale + (scale - 1) / 2.0), cvRound(p.y() * scale + (scale - 1) / 2.0));
     };
@@ -192,6 +250,28 @@ TEST(ScaleMarkerDetector, GlintsOnTheEdgesDoNotBendTheSides) {
   const double error = marker_corner_distance(marker.corners(), found->corners);
   std::printf("[ measure ] worst corner error %.3f px, edge support %.2f\n", error, found->edge_support);
   EXPECT_LT(error, 0.35);
+}
+
+TEST(ScaleMarkerDetector, SkinLitUnevenlyAroundTheSquareStillLocatesEverySide) {
+  // A gel reflection over one corner of the marker: the skin along two sides is far
+  // brighter than along the other two (up to 240 against 100, ink 30), so one ink/skin
+  // midpoint for the whole square lies above the skin on the dark sides.
+  const DrawnMarker marker;
+  const cv::Mat grey = marker.render({}, [&](cv::Mat& big, int scale) {
+    const Eigen::Vector2d glow = marker.point(0.5 * marker.side + 10.0, 0.5 * marker.side + 10.0);
+    for (int r = 0; r < big.rows; r += scale) {
+      for (int c = 0; c < big.cols; c += scale) {
+        const double d2 = (Eigen::Vector2d(c, r) / scale - glow).squaredNorm();
+        big(cv::Rect(c, r, scale, scale)).setTo(cv::Scalar(100.0 + 140.0 * std::exp(-d2 / (2.0 * 35.0 * 35.0))));
+      }
+    }
+  });
+  const auto found = detect_scale_marker(grey, ScaleMarkerOptions{});
+  ASSERT_TRUE(found);
+  const double error = marker_corner_distance(marker.corners(), found->corners);
+  std::printf("[ measure ] worst corner error %.3f px, edge support %.2f\n", error, found->edge_support);
+  EXPECT_LT(error, 0.5);
+  EXPECT_EQ(found->satellites_found, 4);
 }
 
 // Simulated frames against the marker's true corners projected through the true pose.
@@ -281,6 +361,38 @@ TEST(ScaleMarkerDetector, CornersAreSubPixelWhereTheOpticsDoNotMoveTheInk) {
   EXPECT_EQ(tally.false_detections, 0);
   EXPECT_LT(tally.median(), 1.0);
   EXPECT_LT(tally.worst(), 1.5);
+}
+
+TEST(ScaleMarkerDetector, FindsTheMarkerPrintedOverASimulatedTattoo) {
+  // The simulator's "temporary tattoo": a binary random pattern whose dark blobs touch
+  // and merge with the square and the satellites in any ink mask.
+  sim::SimulationOptions options;
+  options.seed = 31;
+  options.texture.kind = sim::TextureKind::kArtificial;
+  options.path.length_mm = 30.0;
+  const SimulatedTally tally = detect_in_simulation(options, 20);
+  std::printf("[ measure ] whole marker in %d frames, found in %d, false %d, worst corner error median %.2f max %.2f px\n",
+              tally.whole, tally.hits, tally.false_detections, tally.median(), tally.worst());
+  ASSERT_GE(tally.whole, 10);
+  EXPECT_GE(tally.hits, 0.75 * tally.whole);
+  EXPECT_EQ(tally.false_detections, 0);
+}
+
+TEST(ScaleMarkerDetector, FindsTheMarkerOnDarkSkinUnderGelReflections) {
+  // Tone 3 at realistic defaults: gel reflections light one side of the marker far more
+  // than the others, and glints lie over the ink.
+  sim::SimulationOptions options;
+  options.seed = 33;
+  options.texture.tone = 3;
+  options.path.length_mm = 30.0;
+  const SimulatedTally tally = detect_in_simulation(options, 20);
+  std::printf("[ measure ] whole marker in %d frames, found in %d, false %d, worst corner error median %.2f max %.2f px\n",
+              tally.whole, tally.hits, tally.false_detections, tally.median(), tally.worst());
+  ASSERT_GE(tally.whole, 10);
+  // Half the frames (measured 8 of 16): where a reflection covers a whole side, that
+  // side's edge is gone.
+  EXPECT_GE(tally.hits, 0.4 * tally.whole);
+  EXPECT_EQ(tally.false_detections, 0);
 }
 
 TEST(ScaleMarkerDetector, NoFalseDetectionsOnSimulatedPlainSkin) {
