@@ -6,11 +6,15 @@
 // filling at 0.2 mm (IGSIO took 2.6-3.2 s on 2 threads on this machine kind) against
 // IGSIO's per-voxel stick search written out straightforwardly, and the peak memory.
 // The machine's load average is recorded before and after: shared machines are noisy.
+// Each volume's digest (voxels and weights) is checked against the other thread count
+// and against the digest the compounder gave before its updates were buffered per row
+// (issue 7), so a speed-up that changes one bit shows in the notes.
 //
 // Frames are decoded once up front: this measures compounding, not zlib.
 //
 // Usage: bench_compound [--runs R] [--replicas N] [--plus DIR] [--results DIR]
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -192,6 +196,26 @@ double load_average() {
   return one;
 }
 
+// FNV-1a over the voxels, then the weights' bytes.
+std::uint64_t digest(const CompoundedVolume& v) {
+  std::uint64_t h = 1469598103934665603ull;
+  const auto mix = [&h](const void* data, std::size_t n) {
+    const auto* p = static_cast<const unsigned char*>(data);
+    for (std::size_t i = 0; i < n; ++i) h = (h ^ p[i]) * 1099511628211ull;
+  };
+  mix(v.voxels.data(), v.voxels.size());
+  mix(v.weight.data(), v.weight.size() * sizeof(float));
+  return h;
+}
+
+// Digests of the unbuffered compounder (before issue 7) on this bench's 399 frames, on
+// 1 and 2 threads alike.
+std::uint64_t previous_digest(double spacing, bool linear) {
+  if (spacing == 0.5) return linear ? 0x95b99cdbb435611full : 0x57a87a3eee49a4c9ull;
+  if (spacing == 0.2) return linear ? 0xb4d567d43f4d9472ull : 0xf202f55495ed32a8ull;
+  return 0;
+}
+
 // Fraction of voxels whose grey value (mean, rounded) differs from the baseline's.
 double disagreement(const CompoundedVolume& ours, const std::vector<float>& sum, const std::vector<float>& wt) {
   std::int64_t differ = 0;
@@ -253,15 +277,25 @@ int main(int argc, char** argv) {
       const auto b = bench::time_runs(interp == Interpolation::kLinear ? 1 : runs,
                                       [&] { baseline(frames, g, interp == Interpolation::kLinear, sum, wt); });
       report.add({base_name, mpx / b.median_s, "M px/s", "", "input pixels per second"});
+      std::uint64_t one_thread_digest = 0;
       for (int threads : {1, 2}) {
         CompoundedVolume v;
         const double cpu0 = process_cpu_seconds();
         const auto t = bench::time_runs(runs, [&] { v = compound(frames, g, interp, threads); });
         const double cpu = (process_cpu_seconds() - cpu0) / runs;
         const double off = disagreement(v, sum, wt);
-        char note[96];
-        std::snprintf(note, sizeof note, "input pixels per second; %.4f%% of voxels differ from the baseline by >1",
-                      100.0 * off);
+        const std::uint64_t d = digest(v);
+        if (threads == 1) one_thread_digest = d;
+        const bool same_as_before = d == previous_digest(spacing, interp == Interpolation::kLinear);
+        char note[240];
+        std::snprintf(note, sizeof note,
+                      "input pixels per second; %.4f%% of voxels differ from the baseline by >1; digest %016llx, "
+                      "%s 1 thread's, %s the unbuffered compounder's",
+                      100.0 * off, static_cast<unsigned long long>(d),
+                      d == one_thread_digest ? "same as" : "DIFFERS from", same_as_before ? "same as" : "DIFFERS from");
+        if (d != one_thread_digest || !same_as_before)
+          std::fprintf(stderr, "%s %s, %d threads: the volume changed (digest %016llx)\n", mode.c_str(), at, threads,
+                       static_cast<unsigned long long>(d));
         const std::string name = mode + " " + at + ", " + std::to_string(threads) + " thread" + (threads > 1 ? "s" : "");
         report.add_with_ratio({name, mpx / t.median_s, "M px/s", base_name, note});
         report.add({name + ", per CPU second", mpx / cpu, "M px/CPU-s", "",

@@ -9,6 +9,7 @@
 #include <string>
 #include <thread>
 #include <type_traits>
+#include <utility>
 
 #include <Eigen/Geometry>
 #include <Eigen/LU>
@@ -137,10 +138,31 @@ struct Compounder::Impl {
   // Interleaved (value, weight) per voxel: one cache line serves both channels of a
   // voxel, which halves the cache misses of a scattered splat.
   std::vector<float> acc;
-  // Per-thread scratch: row prefix sums (NN mean) and run boundaries.
+  // Exact mean splats are buffered per image row and applied afterwards (flush): walking
+  // the runs, each fresh accumulator line stalled the walk (at 0.2 mm a frame touches
+  // ~2 MB of lines, past the 1 MB L2); a tight loop over the row's updates keeps many
+  // misses in flight and prefetches ahead. Updates are applied in the order they were
+  // made, so every voxel sums its contributions in the same order as unbuffered.
+  struct CellAdd {  // NN: one run's sum and pixel count
+    std::int64_t cell;  // float offset of the voxel's value in acc
+    float value;
+    float weight;
+  };
+  struct CornerAdds {  // linear: one run's sums for the 8 corners of its cell
+    std::int64_t cell;  // float offset of corner 0's value in acc
+    unsigned corners;   // bit k: corner k lies in the thread's box
+    float value[8];     // corner k: x from bit 2, y from bit 1, z from bit 0
+    float weight[8];
+  };
+  // Per-thread scratch: row prefix sums (NN mean), run boundaries, buffered updates (at
+  // most one per pixel of a row).
   struct Scratch {
     std::vector<std::uint32_t> prefix;
     std::vector<std::uint64_t> bits;
+    std::vector<CellAdd> adds;
+    std::vector<CornerAdds> corner_adds;
+    std::size_t adds_pending = 0;
+    std::size_t corners_pending = 0;
   };
   std::vector<Scratch> scratch;
   std::int64_t frames = 0;
@@ -176,6 +198,16 @@ struct Compounder::Impl {
     return first <= last;
   }
 
+  // Whether the cell of every pixel in [first, last] lies in `box`. Cells only grow or
+  // only shrink along a row, so the ends decide.
+  static bool cells_inside(const RowLine& line, int first, int last, const Box& box) {
+    for (int a = 0; a < 3; ++a) {
+      const int c0 = run_cell(line.at(a, first)), c1 = run_cell(line.at(a, last));
+      if (std::min(c0, c1) < box.lo[a] || std::max(c0, c1) > box.hi[a]) return false;
+    }
+    return true;
+  }
+
   // Nearest neighbour: each run of pixels rounding to one voxel is summed from the
   // row's prefix sums and written once. Sums of uint8 values are exact integers in
   // float below 2^24 (65793 full-scale pixels in one voxel), so grouping pixels into
@@ -195,14 +227,34 @@ struct Compounder::Impl {
       for (int x = first; x <= last; ++x) prefix[static_cast<std::size_t>(x - first + 1)] = sum += row[x];
     }
     const std::uint32_t* pre = prefix.data();
+    // A local cursor: CellAdd's int64 stores may alias adds_pending (a size_t), which
+    // would then be reloaded for every run.
+    CellAdd* out = scratch_space.adds.data() + scratch_space.adds_pending;
+    if constexpr (C == Compounding::kMean) {
+      if (cells_inside(line, first, last, box)) {  // most rows: no test per run
+        for_each_run(line, first, last, scratch_space.bits, [&](int b, int e, const int* c) {
+          out->cell = 2 * (c[2] * nxy + c[1] * nx + c[0]);
+          out->value = static_cast<float>(pre[e - first] - pre[b - first]);
+          out->weight = static_cast<float>(e - b);
+          ++out;
+        });
+        scratch_space.adds_pending = static_cast<std::size_t>(out - scratch_space.adds.data());
+        return;
+      }
+    }
     for_each_run(line, first, last, scratch_space.bits, [&](int b, int e, const int* c) {
       if (c[0] < box.lo[0] || c[0] > box.hi[0] || c[1] < box.lo[1] || c[1] > box.hi[1] || c[2] < box.lo[2] ||
           c[2] > box.hi[2])
         return;
-      float* cell = a + 2 * (c[2] * nxy + c[1] * nx + c[0]);
       if constexpr (C == Compounding::kMean) {
-        cell[0] += static_cast<float>(pre[e - first] - pre[b - first]);
-      } else if constexpr (C == Compounding::kMaximum) {
+        out->cell = 2 * (c[2] * nxy + c[1] * nx + c[0]);
+        out->value = static_cast<float>(pre[e - first] - pre[b - first]);
+        out->weight = static_cast<float>(e - b);
+        ++out;
+        return;
+      }
+      float* cell = a + 2 * (c[2] * nxy + c[1] * nx + c[0]);
+      if constexpr (C == Compounding::kMaximum) {
         int best = 0;
         for (int x = b; x < e; ++x) best = std::max(best, static_cast<int>(row[x]));
         cell[0] = std::max(cell[0], static_cast<float>(best));
@@ -211,6 +263,49 @@ struct Compounder::Impl {
       }
       cell[1] += static_cast<float>(e - b);
     });
+    scratch_space.adds_pending = static_cast<std::size_t>(out - scratch_space.adds.data());
+  }
+
+  void flush_adds(Scratch& scratch_space) {
+    float* a = acc.data();
+    const CellAdd* u = scratch_space.adds.data();
+    const std::size_t n = scratch_space.adds_pending;
+    // ~5 runs share a line at 0.2 mm: about a dozen lines ahead.
+    constexpr std::size_t kAhead = 64;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (i + kAhead < n) __builtin_prefetch(a + u[i + kAhead].cell, 1, 3);
+      float* cell = a + u[i].cell;
+      cell[0] += u[i].value;
+      cell[1] += u[i].weight;
+    }
+    scratch_space.adds_pending = 0;
+  }
+
+  void flush_corners(Scratch& scratch_space) {
+    float* a = acc.data();
+    const std::int64_t sx = 2, sy = 2 * static_cast<std::int64_t>(grid.dims[0]), sz = sy * grid.dims[1];
+    const std::int64_t offset[8] = {0, sz, sy, sy + sz, sx, sx + sz, sx + sy, sx + sy + sz};
+    const CornerAdds* u = scratch_space.corner_adds.data();
+    const std::size_t n = scratch_space.corners_pending;
+    constexpr std::size_t kAhead = 16;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (i + kAhead < n) {  // a cell's corners lie on (mostly) 4 lines
+        const float* p = a + u[i + kAhead].cell;
+        __builtin_prefetch(p, 1, 3);
+        __builtin_prefetch(p + sy, 1, 3);
+        __builtin_prefetch(p + sz, 1, 3);
+        __builtin_prefetch(p + sy + sz, 1, 3);
+      }
+      float* base = a + u[i].cell;
+      const unsigned corners = u[i].corners;
+      for (int k = 0; k < 8; ++k) {
+        if (!(corners >> k & 1u)) continue;
+        float* cell = base + offset[k];
+        cell[0] += u[i].value[k];
+        cell[1] += u[i].weight[k];
+      }
+    }
+    scratch_space.corners_pending = 0;
   }
 
   // Linear mean: within a run all pixels share one cell, so its 8 corner sums are
@@ -220,12 +315,16 @@ struct Compounder::Impl {
                          Scratch& scratch_space) {
     const int nx = grid.dims[0], ny = grid.dims[1], nz = grid.dims[2];
     const std::int64_t sx = 2, sy = 2 * static_cast<std::int64_t>(nx), sz = sy * ny;
-    float* a = acc.data();
+    CornerAdds* out = scratch_space.corner_adds.data() + scratch_space.corners_pending;
     for_each_run(line, first, last, scratch_space.bits, [&](int b, int e, const int* c) {
       if (c[0] + 1 < box.lo[0] || c[0] > box.hi[0] || c[1] + 1 < box.lo[1] || c[1] > box.hi[1] ||
           c[2] + 1 < box.lo[2] || c[2] > box.hi[2])
         return;
       if (c[0] < 0 || c[1] < 0 || c[2] < 0 || c[0] + 1 >= nx || c[1] + 1 >= ny || c[2] + 1 >= nz) {
+        // These pixels go straight to acc, so what is buffered goes first.
+        scratch_space.corners_pending = static_cast<std::size_t>(out - scratch_space.corner_adds.data());
+        flush_corners(scratch_space);
+        out = scratch_space.corner_adds.data();
         linear_edge_pixels<Compounding::kMean>(row, b, e - 1, line, box);
         return;
       }
@@ -243,21 +342,26 @@ struct Compounder::Impl {
           sw[k] += w;
         }
       }
-      float* base = a + c[2] * sz + c[1] * sy + c[0] * sx;
       const bool whole = c[0] >= box.lo[0] && c[0] + 1 <= box.hi[0] && c[1] >= box.lo[1] && c[1] + 1 <= box.hi[1] &&
                          c[2] >= box.lo[2] && c[2] + 1 <= box.hi[2];
-      for (int k = 0; k < 8; ++k) {
-        const int di = k >> 2, dj = (k >> 1) & 1, dk = k & 1;
-        if (!whole) {
-          const int i = c[0] + di, j = c[1] + dj, kk = c[2] + dk;
-          if (i < box.lo[0] || i > box.hi[0] || j < box.lo[1] || j > box.hi[1] || kk < box.lo[2] || kk > box.hi[2])
-            continue;
+      unsigned corners = 0xffu;
+      if (!whole) {
+        corners = 0;
+        for (int k = 0; k < 8; ++k) {
+          const int i = c[0] + (k >> 2), j = c[1] + ((k >> 1) & 1), kk = c[2] + (k & 1);
+          if (i >= box.lo[0] && i <= box.hi[0] && j >= box.lo[1] && j <= box.hi[1] && kk >= box.lo[2] && kk <= box.hi[2])
+            corners |= 1u << k;
         }
-        float* cell = base + di * sx + dj * sy + dk * sz;
-        cell[0] += sv[k];
-        cell[1] += sw[k];
       }
+      out->cell = c[2] * sz + c[1] * sy + c[0] * sx;
+      out->corners = corners;
+      for (int k = 0; k < 8; ++k) {
+        out->value[k] = sv[k];
+        out->weight[k] = sw[k];
+      }
+      ++out;
     });
+    scratch_space.corners_pending = static_cast<std::size_t>(out - scratch_space.corner_adds.data());
   }
 
   // Linear, pixel by pixel: maximum and latest (whose rule looks at each pixel's own
@@ -434,6 +538,8 @@ struct Compounder::Impl {
   void paste(const std::uint8_t* pixels, const FramePlacement& f, const Box& box, Scratch& scratch_space) {
     const bool linear = options.interpolation == Interpolation::kLinear;
     const bool igsio = options.arithmetic == Arithmetic::kIgsioCompatible;
+    // Buffered updates prefetch their own lines.
+    const bool buffered = !igsio && options.compounding == Compounding::kMean;
     // NN rounds to the nearest voxel: floor of the position plus half a voxel.
     const std::int64_t shift = linear ? 0 : kRunOne / 2;
     for (int y = 0; y < height; ++y) {
@@ -449,7 +555,7 @@ struct Compounder::Impl {
         line.step[a] = f.step_x_run[a];
         line.inverse_step[a] = f.inverse_step_x_run[a];
       }
-      if (!igsio) prefetch_row(f, y + kPrefetchRows, box);
+      if (!igsio && !buffered) prefetch_row(f, y + kPrefetchRows, box);
       const std::uint8_t* row = pixels + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
       for (int s = 0; s < spans.count; ++s) {
         int first = 0, last = -1;
@@ -477,6 +583,8 @@ struct Compounder::Impl {
           case Compounding::kLatest: splat(std::integral_constant<Compounding, Compounding::kLatest>{}); break;
         }
       }
+      if (scratch_space.adds_pending != 0) flush_adds(scratch_space);
+      if (scratch_space.corners_pending != 0) flush_corners(scratch_space);
     }
   }
 };
@@ -512,6 +620,10 @@ Compounder::Compounder(const VolumeGrid& grid, const ReconstructionOptions& opti
   advise_huge_pages(s.acc.data(), 2 * n * sizeof(float));
   s.acc.assign(2 * n, 0.0f);
   s.scratch.resize(static_cast<std::size_t>(std::max(1, options.threads)));
+  for (Impl::Scratch& t : s.scratch) {
+    t.adds.resize(static_cast<std::size_t>(width));
+    t.corner_adds.resize(static_cast<std::size_t>(width));
+  }
   s.voxel_from_world = grid.voxel_from_world();
   s.pool = std::make_unique<WorkerPool>(options.threads);
 }
@@ -579,22 +691,55 @@ CompoundedVolume Compounder::finish() {
   out.voxels.assign(n, 0);
   const bool mean_exact = s.options.compounding == Compounding::kMean && s.options.arithmetic == Arithmetic::kExact;
   const bool igsio = s.options.arithmetic == Arithmetic::kIgsioCompatible;
-  std::int64_t hit = 0, saturated = 0;
-  for (std::size_t v = 0; v < n; ++v) {
-    const float w = s.acc[2 * v + 1];
-    if (w <= 0.0f) continue;
-    ++hit;
-    if (igsio && w >= kAccMaximum) ++saturated;
-    float g = mean_exact ? s.acc[2 * v] / w : s.acc[2 * v];
-    g = std::min(255.0f, std::max(0.0f, g));
-    out.voxels[v] = static_cast<std::uint8_t>(g + 0.5f);
+  // Both passes are split over the workers: serial, they were tens of milliseconds at
+  // 0.2 mm while splatting ran on both cores. No voxel's result depends on the split.
+  const int threads = s.pool->size();
+  std::vector<std::int64_t> hits(static_cast<std::size_t>(threads), 0), saturations(hits);
+  const auto part = [threads](std::size_t begin, std::size_t end, int t) {
+    const std::size_t size = end - begin;
+    return std::pair<std::size_t, std::size_t>(begin + size * static_cast<std::size_t>(t) / threads,
+                                               begin + size * static_cast<std::size_t>(t + 1) / threads);
+  };
+  s.pool->run([&](int t) {
+    const auto [begin, end] = part(0, n, t);
+    std::int64_t hit = 0, saturated = 0;
+    for (std::size_t v = begin; v < end; ++v) {
+      const float w = s.acc[2 * v + 1];
+      if (w <= 0.0f) continue;
+      ++hit;
+      if (igsio && w >= kAccMaximum) ++saturated;
+      float g = mean_exact ? s.acc[2 * v] / w : s.acc[2 * v];
+      g = std::min(255.0f, std::max(0.0f, g));
+      out.voxels[v] = static_cast<std::uint8_t>(g + 0.5f);
+    }
+    hits[static_cast<std::size_t>(t)] = hit;
+    saturations[static_cast<std::size_t>(t)] = saturated;
+  });
+  for (int t = 0; t < threads; ++t) {
+    out.voxels_hit += hits[static_cast<std::size_t>(t)];
+    out.saturated_voxels += saturations[static_cast<std::size_t>(t)];
   }
-  out.voxels_hit = hit;
-  out.saturated_voxels = saturated;
-  // The weights move to the front of the accumulator buffer (reading ahead of writing),
-  // which then becomes out.weight: no second buffer, so the peak stays at 9 bytes per
-  // voxel; its spare capacity goes when the result does.
-  for (std::size_t v = 0; v < n; ++v) s.acc[v] = s.acc[2 * v + 1];
+  // The weights move to the front of the accumulator buffer, which then becomes
+  // out.weight: no second buffer, so the peak stays at 9 bytes per voxel; its spare
+  // capacity goes when the result does. Weight v moves from 2v + 1 to v, over the slots
+  // of voxel v / 2, whose weight must have moved already: voxels [m, 2m) go after
+  // [0, m), each range split over the workers (its reads, from 2m + 1 on, lie past its
+  // writes).
+  const auto move = [&s](std::size_t begin, std::size_t end) {
+    for (std::size_t v = begin; v < end; ++v) s.acc[v] = s.acc[2 * v + 1];
+  };
+  move(0, 1);
+  for (std::size_t m = 1; m < n; m *= 2) {
+    const std::size_t end = std::min(2 * m, n);
+    if (end - m < (std::size_t{1} << 20)) {
+      move(m, end);
+      continue;
+    }
+    s.pool->run([&](int t) {
+      const auto [begin, stop] = part(m, end, t);
+      move(begin, stop);
+    });
+  }
   s.acc.resize(n);
   out.weight = std::move(s.acc);
   return out;

@@ -6,7 +6,9 @@
 // selection and grid, so PLUS configs give comparable volumes. Rows are walked as runs
 // of pixels sharing a voxel cell (row_runs.h, 32.32 fixed-point positions): NN adds a
 // run's prefix-summed pixels in one update, linear gathers a run's 8 corner sums in
-// registers; accumulator cells a few rows ahead are prefetched.
+// registers. Exact mean updates are buffered per image row and applied in one
+// prefetching loop, in the order they were made (so each voxel's float sums are
+// unchanged); other modes prefetch accumulator cells a few rows ahead.
 //
 // Accumulators: per voxel a float value channel and a float weight channel (8 bytes),
 // so nothing saturates however many pixels land in a voxel (IGSIO's 16-bit buffer

@@ -74,7 +74,9 @@ TEST_P(PlusPeerCheck, MatchesReferenceVolume) {
     EXPECT_LT(a.origin_error, 1e-3);
     EXPECT_GE(a.within2, arithmetic == Arithmetic::kExact ? c.min_within2_exact : c.min_within2_igsio);
     // PLUS's own acceptance: no voxel off by more than 2.
-    if (arithmetic == Arithmetic::kIgsioCompatible) EXPECT_LE(a.max_diff, 2);
+    if (arithmetic == Arithmetic::kIgsioCompatible) {
+      EXPECT_LE(a.max_diff, 2);
+    }
   }
 }
 
