@@ -48,6 +48,17 @@ Eigen::Vector3d unit_corner(int i) {
   return {xy[i][0], xy[i][1], 0.0};
 }
 
+// The observed pixel's offset from where the camera (R, t, K) sees `world`.
+template <typename T>
+void pixel_residual(const Eigen::Matrix3d& R, const Eigen::Vector3d& t, const Eigen::Matrix3d& K, const T* world,
+                    const Eigen::Vector2d& observed, T* residual) {
+  T cam[3];
+  for (int r = 0; r < 3; ++r) cam[r] = T(R(r, 0)) * world[0] + T(R(r, 1)) * world[1] + T(R(r, 2)) * world[2] + T(t(r));
+  const T x = cam[0] / cam[2], y = cam[1] / cam[2];
+  residual[0] = T(K(0, 0)) * x + T(K(0, 1)) * y + T(K(0, 2)) - T(observed.x());
+  residual[1] = T(K(1, 1)) * y + T(K(1, 2)) - T(observed.y());
+}
+
 struct SquareCornerCost {
   SquareCornerCost(const Rigid3& camera_from_world, const Eigen::Matrix3d& camera_matrix, int corner_index,
                    const Eigen::Vector2d& observed_px)
@@ -62,13 +73,7 @@ struct SquareCornerCost {
     T world[3];
     ceres::AngleAxisRotatePoint(square_pose, local, world);
     for (int i = 0; i < 3; ++i) world[i] += square_pose[3 + i];
-    T cam[3];
-    for (int r = 0; r < 3; ++r) {
-      cam[r] = T(R(r, 0)) * world[0] + T(R(r, 1)) * world[1] + T(R(r, 2)) * world[2] + T(t(r));
-    }
-    const T x = cam[0] / cam[2], y = cam[1] / cam[2];
-    residual[0] = T(K(0, 0)) * x + T(K(0, 1)) * y + T(K(0, 2)) - T(observed.x());
-    residual[1] = T(K(1, 1)) * y + T(K(1, 2)) - T(observed.y());
+    pixel_residual(R, t, K, world, observed, residual);
     return true;
   }
 
@@ -125,15 +130,9 @@ struct PlaneSquareCornerCost {
     const T c = ceres::cos(in_plane[2]), s = ceres::sin(in_plane[2]);
     const T a = in_plane[0] + side * (c * u.x() - s * u.y());
     const T b = in_plane[1] + side * (s * u.x() + c * u.y());
-    T cam[3];
-    for (int r = 0; r < 3; ++r) {
-      T acc = T(t(r));
-      for (int k = 0; k < 3; ++k) acc += T(R(r, k)) * (T(o(k)) + a * e1(k) + b * e2(k));
-      cam[r] = acc;
-    }
-    const T x = cam[0] / cam[2], y = cam[1] / cam[2];
-    residual[0] = T(K(0, 0)) * x + T(K(0, 1)) * y + T(K(0, 2)) - T(observed.x());
-    residual[1] = T(K(1, 1)) * y + T(K(1, 2)) - T(observed.y());
+    T world[3];
+    for (int k = 0; k < 3; ++k) world[k] = T(o(k)) + a * e1(k) + b * e2(k);
+    pixel_residual(R, t, K, world, observed, residual);
     return true;
   }
 
