@@ -107,6 +107,23 @@ TEST(SkinSlam, SameSessionGivesIdenticalPosesOnEveryRun) {
   EXPECT_EQ(first.slam.map.valid_point_count(), second.slam.map.valid_point_count());
 }
 
+TEST(SkinSlam, ClosesTheLoopWhenTheProbeComesBackOverTheStartByAnotherWay) {
+  // Realistic skin (drifting gel, tissue motion, focus breathing): by the time the probe
+  // is back over the start, tracking no longer finds the first keyframes' points, so
+  // only loop detection can tie the end of the circle to its beginning.
+  sim::SimulationOptions simulation;
+  simulation.seed = 7;
+  simulation.path.type = sim::PathType::kLoop;
+  simulation.path.length_mm = 100.0;
+  const SlamRun r = run_slam(simulation);
+  EXPECT_EQ(r.tracked, r.slam.frames.size());
+  ASSERT_GE(r.slam.loops.size(), 1u);
+  EXPECT_LT(r.slam.loops.front().old_keyframe, 5);       // tied to the start of the circle
+  EXPECT_GT(r.slam.loops.front().correction_mm, 0.3);    // and it moved something
+  EXPECT_LT(r.error.frames.back().translation_mm, 1.0);  // back at the start (bench: 1.4 mm max en route)
+  EXPECT_LT(r.error.max_translation_mm, 2.0);
+}
+
 TEST(SkinSlam, RefusesBadOptionsNamingTheField) {
   SlamOptions options;
   options.tracking.min_inliers = 2;
