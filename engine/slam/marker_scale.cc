@@ -9,6 +9,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
+#include "engine/core/format.h"
 #include "engine/estimators/triangulation.h"
 
 namespace skinmap {
@@ -371,24 +372,24 @@ std::optional<MarkerSquareFit> fit_marker_square(const std::vector<MarkerSightin
                                    : fit_once(kept, K, options.min_parallax_deg);
     if (!single) {
       return refuse(std::to_string(kept.size()) + " views" + dropped +
-                    " give no triangulation with " + std::to_string(options.min_parallax_deg) + " deg of parallax");
+                    " give no triangulation with " + format_number(options.min_parallax_deg) + " deg of parallax");
     }
     const auto worst = std::max_element(single->view_rms_px.begin(), single->view_rms_px.end());
     if (*worst <= options.max_view_rms_px) {
       if (single->fit.reprojection_rms_px > options.max_rms_px) {
         return refuse(std::to_string(kept.size()) + " views" + dropped + " disagree by " +
-                      std::to_string(single->fit.reprojection_rms_px) + " px RMS (limit " +
-                      std::to_string(options.max_rms_px) + ")");
+                      format_number(single->fit.reprojection_rms_px) + " px RMS (limit " +
+                      format_number(options.max_rms_px) + ")");
       }
       if (!(single->fit.side_relative_error <= options.max_side_relative_error)) {
         return refuse(std::to_string(kept.size()) + " views" + dropped + " leave the side uncertain by " +
-                      std::to_string(100.0 * single->fit.side_relative_error) + "% (limit " +
-                      std::to_string(100.0 * options.max_side_relative_error) + "%)");
+                      format_number(100.0 * single->fit.side_relative_error) + "% (limit " +
+                      format_number(100.0 * options.max_side_relative_error) + "%)");
       }
       return single->fit;
     }
     dropped = " (after dropping " + std::to_string(sightings.size() - kept.size() + 1) +
-              " reprojecting worse than " + std::to_string(options.max_view_rms_px) + " px)";
+              " reprojecting worse than " + format_number(options.max_view_rms_px) + " px)";
     kept.erase(kept.begin() + (worst - single->view_rms_px.begin()));
   }
   return refuse(std::to_string(sightings.size()) + " sightings, fewer than 2 consistent views" + dropped);
