@@ -106,6 +106,31 @@ TEST(ScaleMarkerDetector, NoFalseDetectionsOnRealSkin) {
   EXPECT_EQ(detections, 0);
 }
 
+// Where the marker's main square is seen, and whether the whole marker (every corner
+// of every square, with a margin) is in view; `on_skin` maps texture (u, v) to 3D.
+struct MarkerInView {
+  std::array<Eigen::Vector2d, 4> corners;
+  bool whole = true, any = false;
+};
+
+MarkerInView project_marker(const sim::ScaleMarker& marker,
+                            const std::function<Eigen::Vector3d(const Eigen::Vector2d&)>& on_skin,
+                            const CameraModel& camera, const Rigid3& camera_from_world) {
+  MarkerInView view;
+  const auto squares = marker.squares_uv();
+  for (std::size_t s = 0; s < squares.size(); ++s) {
+    for (std::size_t c = 0; c < 4; ++c) {
+      const auto px = camera.project(camera_from_world * on_skin(squares[s][c]));
+      view.whole = view.whole && px && camera.in_image(*px, 3.0);
+      if (s == 0 && px) {
+        view.corners[c] = *px;
+        view.any = view.any || camera.in_image(*px, 0.0);
+      }
+    }
+  }
+  return view;
+}
+
 TEST(ScaleMarkerDetector, FindsTheMarkerOnTheRealTattooSample) {
   // The sample session's skin is a "temporary tattoo" of black dots as dark as the ink,
   // touching the square and its satellites, on a cylinder of radius R whose texture
@@ -126,21 +151,13 @@ TEST(ScaleMarkerDetector, FindsTheMarkerOnTheRealTattooSample) {
   double worst = 0.0;
   for (std::size_t i = 0; i < bundle.frame_count(); ++i) {
     const Rigid3 camera_from_world = bundle.ground_truth()->world_from_camera[i].inverse();
-    bool all_in = true, any_in = false;
-    std::array<Eigen::Vector2d, 4> corners;
-    const auto squares = m.squares_uv();
-    for (std::size_t s = 0; s < squares.size(); ++s) {
-      for (std::size_t c = 0; c < 4; ++c) {
-        const double a = squares[s][c].y() / radius;
-        const Eigen::Vector3d p(squares[s][c].x(), radius * std::sin(a), radius - radius * std::cos(a));
-        const auto px = camera.project(camera_from_world * p);
-        all_in = all_in && px && camera.in_image(*px, 3.0);
-        if (s == 0 && px) {
-          corners[c] = *px;
-          any_in = any_in || camera.in_image(*px, 0.0);
-        }
-      }
-    }
+    const auto on_cylinder = [radius](const Eigen::Vector2d& uv) {
+      const double a = uv.y() / radius;
+      return Eigen::Vector3d(uv.x(), radius * std::sin(a), radius - radius * std::cos(a));
+    };
+    const MarkerInView view = project_marker(m, on_cylinder, camera, camera_from_world);
+    const bool all_in = view.whole, any_in = view.any;
+    const std::array<Eigen::Vector2d, 4>& corners = view.corners;
     cv::Mat grey;
     cv::cvtColor(bundle.camera_frame(i), grey, cv::COLOR_BGR2GRAY);
     const auto found = detect_scale_marker(grey, ScaleMarkerOptions{});
@@ -296,21 +313,14 @@ SimulatedTally detect_in_simulation(const sim::SimulationOptions& options, std::
     const Rigid3 camera_from_world = scene.world_from_camera(i).inverse();
     // The main square's corners; the whole marker is in view when every corner of
     // every square is, with a margin.
-    bool whole = scene.marker() != nullptr, any = false;
-    std::array<Eigen::Vector2d, 4> corners;
+    MarkerInView view;
+    view.whole = false;
     if (scene.marker() != nullptr) {
-      const auto squares = scene.marker()->squares_uv();
-      for (std::size_t s = 0; s < squares.size(); ++s) {
-        for (std::size_t c = 0; c < 4; ++c) {
-          const auto px = camera.project(camera_from_world * scene.surface().point(squares[s][c].x(), squares[s][c].y()));
-          whole = whole && px && camera.in_image(*px, 3.0);
-          if (s == 0 && px) {
-            corners[c] = *px;
-            any = any || camera.in_image(*px, 0.0);
-          }
-        }
-      }
+      const auto on_surface = [&](const Eigen::Vector2d& uv) { return scene.surface().point(uv.x(), uv.y()); };
+      view = project_marker(*scene.marker(), on_surface, camera, camera_from_world);
     }
+    const bool whole = view.whole, any = view.any;
+    const std::array<Eigen::Vector2d, 4>& corners = view.corners;
     cv::Mat grey;
     cv::cvtColor(scene.render_camera(i), grey, cv::COLOR_BGR2GRAY);
     const auto found = detect_scale_marker(grey, ScaleMarkerOptions{});
