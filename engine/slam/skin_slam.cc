@@ -281,22 +281,19 @@ class SessionSlam {
     }
   }
 
-  // The map points tracked next to the marker (within a few of its sides), in every
-  // tracked frame that saw it.
-  std::optional<MarkerSkinPlane> skin_plane_around_marker() const {
+  // The map points tracked next to the marker (within a few of its sides) in the frames
+  // of `sightings` (ideal corners; frame index of each in `frames`).
+  std::optional<MarkerSkinPlane> skin_plane_around_marker(const std::vector<MarkerSighting>& sightings,
+                                                          const std::vector<std::size_t>& frames) const {
     if (options_.marker_fit.skin_radius_sides <= 0.0) return std::nullopt;
     std::vector<char> taken(static_cast<std::size_t>(map().point_count()), 0);
     std::vector<Eigen::Vector3d> near;
-    for (std::size_t i = 0; i < result_.frames.size(); ++i) {
-      const SlamFrame& frame = result_.frames[i];
-      if (!frame.tracked || !marker_sightings_[i]) continue;
-      const auto& corners = marker_sightings_[i]->corners;
-      std::vector<Eigen::Vector2d> distorted(corners.begin(), corners.end());
-      const std::vector<Eigen::Vector2d> ideal = camera_.undistort_pixels(distorted);
+    for (std::size_t k = 0; k < sightings.size(); ++k) {
+      const SlamFrame& frame = result_.frames[frames[k]];
       Eigen::Vector2d centre = Eigen::Vector2d::Zero();
-      for (const Eigen::Vector2d& c : ideal) centre += c / 4.0;
+      for (const Eigen::Vector2d& c : sightings[k].corners) centre += c / 4.0;
       double half_diagonal = 0.0;
-      for (const Eigen::Vector2d& c : ideal) half_diagonal = std::max(half_diagonal, (c - centre).norm());
+      for (const Eigen::Vector2d& c : sightings[k].corners) half_diagonal = std::max(half_diagonal, (c - centre).norm());
       const double radius = options_.marker_fit.skin_radius_sides * half_diagonal * std::sqrt(2.0);
       for (std::size_t j = 0; j < frame.map_points.size(); ++j) {
         if ((frame.pixels[j] - centre).norm() > radius) continue;
@@ -312,8 +309,10 @@ class SessionSlam {
   void apply_marker_scale() {
     if (options_.marker_size_mm <= 0.0) return;
     std::vector<MarkerSighting> sightings;
+    std::vector<std::size_t> frames;
     for (std::size_t i = 0; i < result_.frames.size(); ++i) {
       if (!result_.frames[i].tracked || !marker_sightings_[i]) continue;
+      frames.push_back(i);
       MarkerSighting s;
       s.camera_from_world = result_.frames[i].camera_from_world;
       std::vector<Eigen::Vector2d> distorted(marker_sightings_[i]->corners.begin(), marker_sightings_[i]->corners.end());
@@ -322,7 +321,7 @@ class SessionSlam {
       sightings.push_back(s);
     }
     result_.marker_sightings = static_cast<int>(sightings.size());
-    const std::optional<MarkerSkinPlane> skin = skin_plane_around_marker();
+    const std::optional<MarkerSkinPlane> skin = skin_plane_around_marker(sightings, frames);
     auto fit = fit_marker_square(sightings, view_.K, options_.marker_fit, &result_.marker_refusal, skin ? &*skin : nullptr);
     if (!fit) {
       if (sightings.empty()) result_.marker_refusal = "no tracked frame saw the whole marker";
