@@ -22,7 +22,7 @@ skinmap_bench(bench_compound_phantom SOURCES compound_phantom_bench.cc LIBS skin
 skinmap_bench(bench_simulate SOURCES simulate_bench.cc LIBS skinmap_simulation)
 
 skinmap_bench(bench_homography SOURCES homography_bench.cc LIBS skinmap_estimators ${OpenCV_LIBS})
-skinmap_bench(bench_frontend SOURCES frontend_bench.cc LIBS skinmap_planar)
+skinmap_bench(bench_frontend SOURCES frontend_bench.cc LIBS skinmap_planar skinmap_simulation)
 skinmap_bench(bench_marker SOURCES marker_bench.cc LIBS skinmap_features skinmap_simulation skinmap_io)
 skinmap_bench(bench_planar SOURCES planar_bench.cc LIBS skinmap_planar skinmap_simulation)
 skinmap_bench(bench_slam SOURCES slam_bench.cc LIBS skinmap_slam skinmap_simulation skinmap_io)

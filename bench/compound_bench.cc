@@ -12,7 +12,9 @@
 //
 // Frames are decoded once up front: this measures compounding, not zlib.
 //
-// Usage: bench_compound [--runs R] [--replicas N] [--plus DIR] [--results DIR]
+// Usage: bench_compound [--runs R] [--replicas N] [--plus DIR] [--results DIR] [--only CASE]
+// --only "NN 0.2 mm" (mode and spacing as in the figure names) runs just that case and no
+// hole filling, for profiling; nothing is written then.
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -233,6 +235,7 @@ int main(int argc, char** argv) {
   int replicas = 19;  // 19 x 21 = 399 frames
   fs::path results = bench::default_results_dir();
   fs::path plus;
+  std::string only;
   if (const char* shared = std::getenv("SKINMAP_SHARED_DIR")) plus = fs::path(shared) / "data/plus";
   else plus = results.parent_path().parent_path().parent_path() / "shared/data/plus";
   for (int i = 1; i + 1 < argc; i += 2) {
@@ -240,11 +243,12 @@ int main(int argc, char** argv) {
     else if (std::strcmp(argv[i], "--replicas") == 0) replicas = std::atoi(argv[i + 1]);
     else if (std::strcmp(argv[i], "--plus") == 0) plus = argv[i + 1];
     else if (std::strcmp(argv[i], "--results") == 0) results = argv[i + 1];
+    else if (std::strcmp(argv[i], "--only") == 0) only = argv[i + 1];
   }
   if (runs < 1 || replicas < 1 || !fs::exists(plus / "sequences/SpinePhantomFreehand.igs.mha")) {
     std::fprintf(stderr,
                  "usage: bench_compound [--runs R>=1] [--replicas N>=1] [--plus DIR with sequences/ and configs/] "
-                 "[--results DIR]\n");
+                 "[--results DIR] [--only \"NN 0.2 mm\"]\n");
     return 2;
   }
   const Frames frames = load(plus, replicas);
@@ -271,6 +275,7 @@ int main(int argc, char** argv) {
                     " voxels, 9 bytes each"});
     for (Interpolation interp : {Interpolation::kNearestNeighbor, Interpolation::kLinear}) {
       const std::string mode = interp == Interpolation::kLinear ? "linear" : "NN";
+      if (!only.empty() && only != mode + " " + at) continue;
       const std::string base_name = mode + " " + at + ", baseline 1 thread";
       std::vector<float> sum, wt;
       // The baseline is slow in linear mode; one run is enough to be far from noise.
@@ -304,6 +309,10 @@ int main(int argc, char** argv) {
     }
   }
 
+  if (!only.empty()) {
+    std::printf("%s\n", report.to_json()["figures"].dump(1).c_str());
+    return 0;
+  }
   // Hole filling at 0.2 mm on the sequence's own 21 frames, as IGSIO was timed (PLUS's
   // NN_MEAN config fills with STICK, length 9, 1 stick), and on the dense replicated sweep.
   for (int dense = 0; dense < 2; ++dense) {

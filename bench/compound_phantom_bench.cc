@@ -15,7 +15,10 @@
 // at the poses SLAM gave (untracked frames left out) and measured the same way, with the
 // inclusion's truth carried into the SLAM frame by the rigid fit of the frames' corners.
 //
-// Usage: bench_compound_phantom [--results DIR] [--no-slam]
+// Usage: bench_compound_phantom [--results DIR] [--no-slam] [--only NAME] [--dump-poses DIR]
+// --only runs the cases whose name contains NAME (e.g. "curved, seed 2"); --dump-poses
+// writes each SLAM case's true and estimated image poses (CSV, in the SLAM frame after
+// the rigid fit) for looking at where along the sweep the estimate strays.
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -133,7 +136,31 @@ struct SlamPoses {
   bool metric = false;
   double scale_error = 0.0;  // of the SLAM trajectory against the truth (fitted scale - 1)
   double corner_rms_mm = 0.0;  // the image corners' RMS distance from the truth after the rigid fit
+  Eigen::Matrix4d slam_from_truth = Eigen::Matrix4d::Identity();  // the rigid fit
 };
+
+// frame, tracked, true image origin (x y z) and estimated origin in the SLAM frame, then
+// the rotation between the true and estimated image orientations (angle-axis, degrees).
+void dump_poses(const fs::path& file, const sim::SimulatedScene& scene, const SlamPoses& slam) {
+  std::FILE* f = std::fopen(file.string().c_str(), "w");
+  if (!f) throw std::runtime_error("cannot write " + file.string());
+  std::fprintf(f, "frame,tracked,tx,ty,tz,ex,ey,ez,rx_deg,ry_deg,rz_deg\n");
+  const Eigen::Matrix3d r_fit = slam.slam_from_truth.topLeftCorner<3, 3>();
+  for (std::size_t i = 0; i < slam.world_from_image.size(); ++i) {
+    const Rigid3 truth = scene.world_from_image(i);
+    const Eigen::Vector3d t = (slam.slam_from_truth * truth.translation.homogeneous()).head<3>();
+    if (!slam.world_from_image[i]) {
+      std::fprintf(f, "%zu,0,%.5f,%.5f,%.5f,,,,,,\n", i, t.x(), t.y(), t.z());
+      continue;
+    }
+    const Rigid3& e = *slam.world_from_image[i];
+    const Eigen::AngleAxisd d(e.rotation.toRotationMatrix() * (r_fit * truth.rotation.toRotationMatrix()).transpose());
+    const Eigen::Vector3d rv = d.axis() * d.angle() * 180.0 / M_PI;
+    std::fprintf(f, "%zu,1,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f\n", i, t.x(), t.y(), t.z(), e.translation.x(),
+                 e.translation.y(), e.translation.z(), rv.x(), rv.y(), rv.z());
+  }
+  std::fclose(f);
+}
 
 SlamPoses slam_poses(const sim::SimulatedScene& scene) {
   sim::SceneCameraFrames frames(scene);
@@ -173,6 +200,7 @@ SlamPoses slam_poses(const sim::SimulatedScene& scene) {
   double sum_sq = 0.0;
   for (std::size_t k = 0; k < from.size(); ++k) sum_sq += ((rigid * from[k].homogeneous()).head<3>() - to[k]).squaredNorm();
   out.corner_rms_mm = std::sqrt(sum_sq / static_cast<double>(from.size()));
+  out.slam_from_truth = rigid;
   out.truth.center = (rigid * out.truth.center.homogeneous()).head<3>();
   out.truth.axis = rigid.topLeftCorner<3, 3>() * out.truth.axis;
   return out;
@@ -183,9 +211,13 @@ SlamPoses slam_poses(const sim::SimulatedScene& scene) {
 int main(int argc, char** argv) {
   fs::path results = bench::default_results_dir();
   bool with_slam = true;
+  std::string only;
+  fs::path dump_dir;
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--results") == 0 && i + 1 < argc) results = argv[++i];
     if (std::strcmp(argv[i], "--no-slam") == 0) with_slam = false;
+    if (std::strcmp(argv[i], "--only") == 0 && i + 1 < argc) only = argv[++i];
+    if (std::strcmp(argv[i], "--dump-poses") == 0 && i + 1 < argc) dump_dir = argv[++i];
   }
   bench::BenchReport report(
       "compound_phantom",
@@ -208,6 +240,7 @@ int main(int argc, char** argv) {
       o.ultrasound.height = 260;
       const sim::SimulatedScene scene(o);
       const std::string name = std::string(to_string(surface)) + ", seed " + std::to_string(seed);
+      if (name.find(only) == std::string::npos) continue;
       const auto at_truth = [&](bool mask) { return SceneFrameSource(scene, mask); };
       const sim::CylinderInclusion& truth = scene.phantom().inclusion();
       const Measured coarse = measure(at_truth, truth, 0.5);
@@ -228,6 +261,9 @@ int main(int argc, char** argv) {
       with_marker.marker = true;
       const sim::SimulatedScene marked(with_marker);
       const SlamPoses slam = slam_poses(marked);
+      if (!dump_dir.empty())
+        dump_poses(dump_dir / (std::string(to_string(surface)) + "_seed" + std::to_string(seed) + "_poses.csv"), marked,
+                   slam);
       const auto at_slam = [&](bool mask) { return PosedSceneFrames(marked, mask, slam.world_from_image); };
       const Measured at_true_poses = measure([&](bool mask) { return SceneFrameSource(marked, mask); },
                                              marked.phantom().inclusion(), 0.25);

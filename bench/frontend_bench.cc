@@ -1,10 +1,13 @@
-// Per-frame tracking front end (grey, CLAHE, SIFT, matching to the previous frame) on
+// Per-frame tracking front end (grey, CLAHE, features, matching to the previous frame) on
 // natural skin at 640x480, one thread, per stage; the naive pipeline (OpenCV grey +
 // full-resolution SIFT + brute-force matching) is the baseline measured in the same
-// run. Accuracy of each design is the planar tracking error on the same session, so a
-// faster design cannot hide a loss.
+// run. Accuracy of each design is the planar tracking error on the same session
+// against the full-SIFT front end in the same run, so a faster design cannot hide a
+// loss. Sessions: the independent planar sample and simulated planar skin of a light
+// and a dark tone.
 //
-// Usage: bench_frontend [--session DIR] [--results DIR]
+// Usage: bench_frontend [--session DIR] [--frames N] [--length-mm L] [--results DIR]
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -14,8 +17,10 @@
 #include <opencv2/imgproc.hpp>
 
 #include "bench/harness/bench_report.h"
+#include "engine/features/feature_track_front_end.h"
 #include "engine/io/session_bundle.h"
 #include "engine/planar/planar_tracker.h"
+#include "engine/simulation/simulator.h"
 
 namespace {
 
@@ -25,117 +30,265 @@ using Clock = std::chrono::steady_clock;
 
 double ms_since(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
 
-struct StageTimes {
-  double grey = 0, clahe = 0, sift = 0, match = 0;
-  double total() const { return grey + clahe + sift + match; }
+// One natural-skin session held in memory, with its true image poses.
+struct BenchSession {
+  std::string name;
+  CameraModel camera;
+  std::vector<cv::Mat> frames;
+  std::vector<Rigid3> world_from_image;  // truth
+  Rigid3 camera_from_image;
+  double marker_size_mm = 0.0;
 };
 
-StageTimes time_design(const std::vector<cv::Mat>& frames, const CameraModel& camera, const FeatureOptions& options) {
+class MemoryFrames : public CameraFrameSource {
+ public:
+  explicit MemoryFrames(const std::vector<cv::Mat>& frames) : frames_(frames) {}
+  std::size_t size() const override { return frames_.size(); }
+  cv::Mat camera_frame(std::size_t index) override { return frames_[index]; }
+
+ private:
+  const std::vector<cv::Mat>& frames_;
+};
+
+BenchSession load_bundle(const fs::path& dir) {
+  SessionBundle bundle = SessionBundle::open(dir, {}, Progress::none());
+  BenchSession s{dir.filename().string(), camera_model(bundle.session()), {}, {}, camera_from_image(bundle.session()),
+                 bundle.session().marker ? bundle.session().marker->size_mm : 0.0};
+  for (std::size_t i = 0; i < bundle.frame_count(); ++i) {
+    s.frames.push_back(bundle.camera_frame(i));
+    s.world_from_image.push_back(bundle.ground_truth()->world_from_camera[i] * s.camera_from_image);
+  }
+  return s;
+}
+
+BenchSession simulate_tone(int tone, double length_mm) {
+  sim::SimulationOptions options;
+  options.texture.tone = tone;
+  options.path.length_mm = length_mm;
+  const sim::SimulatedScene scene(options);
+  BenchSession s{"simulated tone " + std::to_string(tone), scene.camera(), {}, {}, scene.camera_from_image(),
+                 options.marker_size_mm};
+  for (std::size_t i = 0; i < scene.frame_count(); ++i) {
+    s.frames.push_back(scene.render_camera(i));
+    s.world_from_image.push_back(scene.world_from_image(i));
+  }
+  return s;
+}
+
+// Per-frame stage times of one design.
+struct FrameTimes {
+  std::vector<double> grey, clahe, features, matching, total;
+  std::vector<bool> keyframe;
+  void add(double g, double c, double f, double m, bool key) {
+    grey.push_back(g);
+    clahe.push_back(c);
+    features.push_back(f);
+    matching.push_back(m);
+    total.push_back(g + c + f + m);
+    keyframe.push_back(key);
+  }
+};
+
+double mean(const std::vector<double>& v) {
+  double sum = 0.0;
+  for (double x : v) sum += x;
+  return v.empty() ? 0.0 : sum / static_cast<double>(v.size());
+}
+double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<std::size_t>(p * static_cast<double>(v.size() - 1) + 0.5))];
+}
+
+FrameTimes time_naive(const std::vector<cv::Mat>& frames) {
+  const auto sift = cv::SIFT::create();
+  FrameTimes t;
+  cv::Mat previous;
+  for (const cv::Mat& frame : frames) {
+    auto start = Clock::now();
+    cv::Mat grey, descriptors;
+    std::vector<cv::KeyPoint> keypoints;
+    cv::cvtColor(frame, grey, cv::COLOR_BGR2GRAY);
+    const double g = ms_since(start);
+    start = Clock::now();
+    sift->detectAndCompute(grey, cv::noArray(), keypoints, descriptors);
+    const double f = ms_since(start);
+    start = Clock::now();
+    if (!previous.empty() && descriptors.rows > 1) {
+      std::vector<std::vector<cv::DMatch>> knn;
+      cv::BFMatcher(cv::NORM_L2).knnMatch(previous, descriptors, knn, 2);
+    }
+    t.add(g, 0.0, f, ms_since(start), true);
+    previous = descriptors;
+  }
+  return t;
+}
+
+FrameTimes time_sift(const std::vector<cv::Mat>& frames, const CameraModel& camera, const FeatureOptions& options) {
   const FeatureExtractor extractor(options, camera);
-  StageTimes t;
+  FrameTimes t;
   FrameFeatures previous;
   for (std::size_t i = 0; i < frames.size(); ++i) {
     auto start = Clock::now();
     const cv::Mat grey = to_grey(frames[i], options.grey);
-    t.grey += ms_since(start);
+    const double g = ms_since(start);
     start = Clock::now();
     const cv::Mat enhanced = enhance_contrast(grey, options.clahe);
-    t.clahe += ms_since(start);
+    const double c = ms_since(start);
     start = Clock::now();
     FrameFeatures features = extractor.extract_prepared(enhanced);
-    t.sift += ms_since(start);
+    const double f = ms_since(start);
     start = Clock::now();
     if (i > 0) match_descriptors(previous.descriptors, features.descriptors, MatchOptions{});
-    t.match += ms_since(start);
+    t.add(g, c, f, ms_since(start), true);
     previous = std::move(features);
   }
-  const double n = static_cast<double>(frames.size());
-  return {t.grey / n, t.clahe / n, t.sift / n, t.match / n};
+  return t;
 }
 
-double planar_error_mm(SessionBundle& bundle, const FeatureOptions& features) {
-  BundleCameraFrames frames(bundle);
+// Features = flow + keyframe SIFT; matching = keyframe association and re-linking,
+// keypoint undistortion, and the correspondences by track id a consumer takes.
+FrameTimes time_klt(const std::vector<cv::Mat>& frames, const CameraModel& camera, const FeatureOptions& options,
+                    const FeatureTrackOptions& tracking, double& mean_tracks) {
+  FeatureTrackFrontEnd front_end(options, tracking, camera);
+  FrameTimes t;
+  std::vector<std::int64_t> previous;
+  mean_tracks = 0.0;
+  for (const cv::Mat& frame : frames) {
+    TrackedFeatures f = front_end.next(frame);
+    const auto start = Clock::now();
+    if (!previous.empty()) match_track_ids(previous, f.track_ids);
+    t.add(f.grey_ms, f.clahe_ms, f.flow_ms + f.sift_ms, f.association_ms + ms_since(start), f.keyframe);
+    mean_tracks += static_cast<double>(f.track_ids.size()) / static_cast<double>(frames.size());
+    previous = std::move(f.track_ids);
+  }
+  return t;
+}
+
+struct Accuracy {
+  double mean_mm = 0.0, max_mm = 0.0;
+  int tracked = 0, keyframes = 0;
+};
+
+// Image poses relative to the first tracked one against ground truth (thesis 6.3.2).
+Accuracy planar_accuracy(const BenchSession& s, const FeatureOptions& features, PlanarFrontEnd front_end,
+                         const FeatureTrackOptions& tracking) {
+  MemoryFrames frames(s.frames);
   PlanarTrackerOptions options;
   options.features = features;
-  options.marker_size_mm = bundle.session().marker ? bundle.session().marker->size_mm : 0.0;
-  const auto result = track_planar(frames, camera_model(bundle.session()), options, Progress::none());
-  const Rigid3 image = camera_from_image(bundle.session());
-  const GroundTruth& truth = *bundle.ground_truth();
-  double sum = 0.0;
-  int n = 0;
-  const Rigid3 est0 = result.frames[0].world_from_camera * image, true0 = truth.world_from_camera[0] * image;
-  for (std::size_t i = 0; i < result.frames.size(); ++i) {
+  options.front_end = front_end;
+  options.tracking = tracking;
+  options.marker_size_mm = s.marker_size_mm;
+  const auto result = track_planar(frames, s.camera, options, Progress::none());
+  Accuracy a;
+  a.keyframes = result.keyframes;
+  std::size_t first = 0;
+  while (first < result.frames.size() && !result.frames[first].tracked) ++first;
+  if (first == result.frames.size()) return {1e9, 1e9, 0, a.keyframes};
+  const Rigid3 est0 = result.frames[first].world_from_camera * s.camera_from_image, true0 = s.world_from_image[first];
+  for (std::size_t i = first; i < result.frames.size(); ++i) {
     if (!result.frames[i].tracked) continue;
-    sum += translation_distance(est0.inverse() * (result.frames[i].world_from_camera * image),
-                                true0.inverse() * (truth.world_from_camera[i] * image));
-    ++n;
+    const double mm = translation_distance(est0.inverse() * (result.frames[i].world_from_camera * s.camera_from_image),
+                                           true0.inverse() * s.world_from_image[i]);
+    a.mean_mm += mm;
+    a.max_mm = std::max(a.max_mm, mm);
+    ++a.tracked;
   }
-  return n > 0 ? sum / n : 1e9;
+  a.mean_mm /= a.tracked;
+  return a;
 }
+
+struct Design {
+  std::string name;
+  double sift_scale;
+  bool klt;
+};
 
 }  // namespace
 
 int main(int argc, char** argv) {
   fs::path session = fs::path(SKINMAP_SOURCE_DIR) / ".." / "shared" / "data" / "sessions" / "plane-natural-linear";
   fs::path results = bench::default_results_dir();
+  std::size_t timed_frames = 40;
+  double length_mm = 20.0;
   for (int i = 1; i + 1 < argc; i += 2) {
     if (std::strcmp(argv[i], "--session") == 0) session = argv[i + 1];
     else if (std::strcmp(argv[i], "--results") == 0) results = argv[i + 1];
+    else if (std::strcmp(argv[i], "--frames") == 0) timed_frames = static_cast<std::size_t>(std::atoi(argv[i + 1]));
+    else if (std::strcmp(argv[i], "--length-mm") == 0) length_mm = std::atof(argv[i + 1]);
   }
   cv::setNumThreads(1);  // the target is per core
-  SessionBundle bundle = SessionBundle::open(session, {}, Progress::none());
-  std::vector<cv::Mat> frames;
-  for (std::size_t i = 0; i < std::min<std::size_t>(20, bundle.frame_count()); ++i) frames.push_back(bundle.camera_frame(i));
-  const CameraModel camera = camera_model(bundle.session());
 
-  bench::BenchReport report("frontend_speed",
-                            "Per-frame tracking front end on natural skin, 640x480, one thread (ms per frame), and the "
-                            "planar tracking error each design gives on the same session. Target: 30 fps (33 ms).");
-  report.set_parameter("session", session.filename().string());
-  report.set_parameter("frames_timed", frames.size());
+  std::vector<BenchSession> sessions;
+  if (fs::exists(session)) sessions.push_back(load_bundle(session));
+  for (const int tone : {1, 4}) sessions.push_back(simulate_tone(tone, length_mm));
 
-  // Baseline: the naive pipeline.
-  double naive_ms = 0.0;
-  {
-    const auto sift = cv::SIFT::create();
-    cv::Mat previous;
-    const auto start = Clock::now();
-    for (const cv::Mat& frame : frames) {
-      cv::Mat grey, descriptors;
-      std::vector<cv::KeyPoint> keypoints;
-      cv::cvtColor(frame, grey, cv::COLOR_BGR2GRAY);
-      sift->detectAndCompute(grey, cv::noArray(), keypoints, descriptors);
-      if (!previous.empty() && descriptors.rows > 1) {
-        std::vector<std::vector<cv::DMatch>> knn;
-        cv::BFMatcher(cv::NORM_L2).knnMatch(previous, descriptors, knn, 2);
+  bench::BenchReport report(
+      "frontend_speed",
+      "Per-frame tracking front end on natural skin, 640x480, one thread (ms per frame: mean, 95th percentile, worst; "
+      "keyframe frames included), and the planar tracking error each design gives on the same session against the "
+      "full-SIFT front end of the same run. Target: 30 fps (33 ms) without losing accuracy. The machine is shared "
+      "and was loaded by other builds.");
+  report.set_parameter("frames_timed_per_session", timed_frames);
+  report.set_parameter("simulated_length_mm", length_mm);
+  std::string names;
+  for (const auto& s : sessions) names += (names.empty() ? "" : ", ") + s.name;
+  report.set_parameter("sessions", names);
+
+  const FeatureTrackOptions tracking;
+  const std::vector<Design> designs = {{"full SIFT every frame", 1.0, false},
+                                       {"SIFT at half resolution", 0.5, false},
+                                       {"KLT between full SIFT keyframes", 1.0, true},
+                                       {"KLT between half-resolution SIFT keyframes", 0.5, true}};
+  for (const BenchSession& s : sessions) {
+    const std::vector<cv::Mat> frames(s.frames.begin(), s.frames.begin() + static_cast<std::ptrdiff_t>(std::min(timed_frames, s.frames.size())));
+    const std::string prefix = s.name + ": ";
+    const std::string baseline_name = prefix + "naive pipeline (baseline): mean";
+    const FrameTimes naive = time_naive(frames);
+    report.add({baseline_name, mean(naive.total), "ms/frame", "", "OpenCV grey + full SIFT + brute-force kNN"});
+    report.add({prefix + "naive pipeline (baseline): frames per second", 1000.0 / mean(naive.total), "fps", "", ""});
+    std::printf("%-22s %-44s mean %6.1f ms (%5.1f fps)\n", s.name.c_str(), "naive pipeline (baseline)", mean(naive.total),
+                1000.0 / mean(naive.total));
+    Accuracy reference;
+    for (const Design& d : designs) {
+      FeatureOptions options;
+      options.sift.image_scale = d.sift_scale;
+      double tracks = 0.0;
+      const FrameTimes t = d.klt ? time_klt(frames, s.camera, options, tracking, tracks) : time_sift(frames, s.camera, options);
+      const Accuracy a = planar_accuracy(s, options, d.klt ? PlanarFrontEnd::kKlt : PlanarFrontEnd::kSift, tracking);
+      if (&d == &designs.front()) reference = a;
+      std::vector<double> key_totals;
+      for (std::size_t i = 0; i < t.total.size(); ++i)
+        if (t.keyframe[i]) key_totals.push_back(t.total[i]);
+      const std::string n = prefix + d.name + ": ";
+      report.add({n + "grey (Y of YIQ)", mean(t.grey), "ms/frame", "", ""});
+      report.add({n + "CLAHE", mean(t.clahe), "ms/frame", "", ""});
+      report.add({n + "features", mean(t.features), "ms/frame", "", d.klt ? "Lucas-Kanade + keyframe SIFT" : "SIFT"});
+      report.add({n + "matching", mean(t.matching), "ms/frame", "",
+                  d.klt ? "keyframe association, undistortion, ids" : "ratio + mutual descriptor matching"});
+      report.add_with_ratio({n + "mean", mean(t.total), "ms/frame", baseline_name, ""});
+      report.add({n + "95th percentile", percentile(t.total, 0.95), "ms/frame", "", ""});
+      report.add({n + "worst frame", percentile(t.total, 1.0), "ms/frame", "", ""});
+      report.add({n + "frames per second (mean)", 1000.0 / mean(t.total), "fps", "", ""});
+      if (d.klt) {
+        report.add({n + "keyframe frames: mean", mean(key_totals), "ms/frame", "",
+                    std::to_string(key_totals.size()) + " keyframes of " + std::to_string(t.total.size()) + " frames"});
+        report.add({n + "tracks per frame", tracks, "tracks", "", ""});
       }
-      previous = descriptors;
+      report.add({n + "planar tracking mean error", a.mean_mm, "mm", "",
+                  "image poses relative to the first, against ground truth; " + std::to_string(a.tracked) + " of " +
+                      std::to_string(s.frames.size()) + " frames tracked, " + std::to_string(a.keyframes) + " SIFT frames"});
+      report.add({n + "planar tracking max error", a.max_mm, "mm", "", ""});
+      report.add({n + "planar mean error minus full SIFT's", a.mean_mm - reference.mean_mm, "mm", "",
+                  "negative: more accurate than the full-SIFT front end"});
+      std::printf("%-22s %-44s grey %.1f clahe %.1f feat %.1f match %.1f | mean %6.1f p95 %6.1f max %6.1f ms (%5.1f fps)"
+                  "%s | planar mean %.3f max %.3f mm, %d/%zu tracked, %d SIFT frames\n",
+                  s.name.c_str(), d.name.c_str(), mean(t.grey), mean(t.clahe), mean(t.features), mean(t.matching),
+                  mean(t.total), percentile(t.total, 0.95), percentile(t.total, 1.0), 1000.0 / mean(t.total),
+                  d.klt ? (" key " + std::to_string(mean(key_totals)).substr(0, 5) + " ms").c_str() : "", a.mean_mm,
+                  a.max_mm, a.tracked, s.frames.size(), a.keyframes);
+      std::fflush(stdout);
     }
-    naive_ms = ms_since(start) / static_cast<double>(frames.size());
-  }
-  report.add({"naive pipeline (baseline)", naive_ms, "ms/frame", "", "grey + full SIFT + brute-force kNN"});
-
-  struct Design {
-    const char* name;
-    double image_scale;
-  };
-  for (const Design design : {Design{"full resolution", 1.0}, Design{"SIFT at half resolution", 0.5}}) {
-    FeatureOptions options;
-    options.sift.image_scale = design.image_scale;
-    const StageTimes t = time_design(frames, camera, options);
-    const std::string n = design.name;
-    report.add({n + ": grey (Y of YIQ)", t.grey, "ms/frame", "", ""});
-    report.add({n + ": CLAHE", t.clahe, "ms/frame", "", ""});
-    report.add({n + ": SIFT", t.sift, "ms/frame", "", ""});
-    report.add({n + ": matching", t.match, "ms/frame", "", ""});
-    report.add_with_ratio({n + ": total", t.total(), "ms/frame", "naive pipeline (baseline)", ""});
-    report.add({n + ": frames per second", 1000.0 / t.total(), "fps", "", ""});
-    if (bundle.ground_truth()) {
-      report.add({n + ": planar tracking mean error", planar_error_mm(bundle, options), "mm", "",
-                  "image poses relative to the first, against ground truth"});
-    }
-    std::printf("%-24s grey %.1f clahe %.1f sift %.1f match %.1f total %.1f ms (naive %.1f)\n", design.name, t.grey,
-                t.clahe, t.sift, t.match, t.total(), naive_ms);
   }
   report.write(results);
   return 0;

@@ -339,6 +339,28 @@ void dump(const fs::path& dir, const std::string& tag, const Frame& f, const std
 
 bool g_verbose = false;  // --verbose: one line per frame
 
+// Largest angle between opposite sides (deg) and largest ratio of opposite sides'
+// lengths: how far from a parallelogram a quadrilateral is (--verbose diagnostics).
+double opposite_side_angle_deg(const std::array<Eigen::Vector2d, 4>& c) {
+  double worst = 0.0;
+  for (int s = 0; s < 2; ++s) {
+    const Eigen::Vector2d a = c[static_cast<std::size_t>(s + 1)] - c[static_cast<std::size_t>(s)];
+    const Eigen::Vector2d b = c[static_cast<std::size_t>(s + 2)] - c[static_cast<std::size_t>((s + 3) % 4)];
+    worst = std::max(worst, std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)));
+  }
+  return worst * 180.0 / M_PI;
+}
+
+double opposite_length_ratio(const std::array<Eigen::Vector2d, 4>& c) {
+  double worst = 1.0;
+  for (int s = 0; s < 2; ++s) {
+    const double a = (c[static_cast<std::size_t>(s + 1)] - c[static_cast<std::size_t>(s)]).norm();
+    const double b = (c[static_cast<std::size_t>(s + 2)] - c[static_cast<std::size_t>((s + 3) % 4)]).norm();
+    worst = std::max(worst, std::max(a, b) / std::max(1e-9, std::min(a, b)));
+  }
+  return worst;
+}
+
 Tally evaluate(const Group& group, const Detector& detector, const fs::path& dump_dir, const std::string& tag) {
   Tally t;
   for (const Frame& f : group.frames) {
@@ -376,6 +398,9 @@ Tally evaluate(const Group& group, const Detector& detector, const fs::path& dum
         std::printf(" error %.2f px (side %.1f) confidence %.2f support %.2f rms %.2f satellites %d",
                     f.view == Frame::View::kNone ? -1.0 : marker_corner_distance(f.corners, found->corners), side,
                     found->confidence, found->edge_support, found->edge_rms_px, found->satellites_found);
+        std::printf(" | opposite sides: angle %.1f deg, length ratio %.2f (truth %.1f deg, %.2f)",
+                    opposite_side_angle_deg(found->corners), opposite_length_ratio(found->corners),
+                    opposite_side_angle_deg(f.corners), opposite_length_ratio(f.corners));
       }
       std::printf("\n");
     }

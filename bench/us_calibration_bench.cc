@@ -4,12 +4,15 @@
 // default tilt range (30 deg) and at 20 deg. Baseline in the same run: the six-unknown
 // plane fit with the board poses held fixed (the thesis' formulation); ours adds the
 // joint refinement of board poses. Both with the true intrinsics and with those of
-// `calibrate camera` on the recording's own checkerboard views.
+// `calibrate camera` on the recording's own checkerboard views (a field-covering,
+// tilted session, the simulator's default), whose errors against the true intrinsics
+// are reported too.
 //
 // Usage: bench_us_calibration [--seeds N] [--subsets K] [--floor-sigma-mm S] [--results DIR]
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -89,7 +92,11 @@ int main(int argc, char** argv) {
 
   for (const double tilt : {30.0, 20.0}) {
     std::map<std::string, Samples> samples;
-    double line_err = 0.0, board_deg = 0.0, board_mm = 0.0, fx_err = 0.0, measure_s = 0.0;
+    double line_err = 0.0, board_deg = 0.0, board_mm = 0.0, measure_s = 0.0;
+    // |error| of calibrate camera's fx fy cx cy k1 k2 against the simulator's, its
+    // reported fx sd, all averaged over recordings.
+    std::array<double, 6> intrinsic_err{};
+    double fx_sd = 0.0;
     int measured_views = 0, usable_views = 0;
     for (int seed = 1; seed <= seeds; ++seed) {
       char pattern[] = "/tmp/skinmap-bench-XXXXXX";
@@ -105,7 +112,15 @@ int main(int argc, char** argv) {
         names.push_back(name6(i));
       }
       const CameraCalibration intrinsics = calibrate_camera(boards, names, board, {}, Progress::none());
-      fx_err += std::abs(intrinsics.K[0] - true_camera.fx()) / seeds;
+      const std::array<double, 6> estimate = {intrinsics.K[0], intrinsics.K[4], intrinsics.K[2], intrinsics.K[5],
+                                              intrinsics.distortion[0], intrinsics.distortion[1]};
+      const std::array<double, 6> truth = {true_camera.fx(), true_camera.fy(), true_camera.cx(), true_camera.cy(),
+                                           true_camera.distortion()[0], true_camera.distortion()[1]};
+      for (std::size_t k = 0; k < estimate.size(); ++k) intrinsic_err[k] += std::abs(estimate[k] - truth[k]) / seeds;
+      fx_sd += intrinsics.K_sd[0] / seeds;
+      std::printf("  tilt %.0f seed %d: calibrate camera fx %.2f fy %.2f cx %.2f cy %.2f k1 %.4f k2 %.4f, coverage %.2f, %s\n",
+                  tilt, seed, estimate[0], estimate[1], estimate[2], estimate[3], estimate[4], estimate[5],
+                  intrinsics.coverage, intrinsics.distortion_model.c_str());
       const CameraModel calibrated = CameraModel::from_k(std::vector<double>(intrinsics.K.begin(), intrinsics.K.end()),
                                                          std::vector<double>(intrinsics.distortion.begin(), intrinsics.distortion.end()),
                                                          intrinsics.width, intrinsics.height);
@@ -160,15 +175,21 @@ int main(int argc, char** argv) {
       fs::remove_all(work);
     }
     const std::string prefix = "tilt " + std::to_string(static_cast<int>(tilt)) + " deg";
-    std::printf("%s: %d of %d views usable; floor line error %.3f px; board pose error %.3f deg %.3f mm; |fx error| %.2f px; "
-                "%.1f ms per view measured\n",
+    std::printf("%s: %d of %d views usable; floor line error %.3f px; board pose error %.3f deg %.3f mm; |fx error| %.2f px "
+                "(reported sd %.2f); %.1f ms per view measured\n",
                 prefix.c_str(), usable_views, measured_views, line_err / usable_views, board_deg / usable_views,
-                board_mm / usable_views, fx_err, 1e3 * measure_s / measured_views);
+                board_mm / usable_views, intrinsic_err[0], fx_sd, 1e3 * measure_s / measured_views);
     report.add({prefix + ": usable views", static_cast<double>(usable_views), "views", "", "of " + std::to_string(measured_views)});
     report.add({prefix + ": floor line error", line_err / usable_views, "px", "", "mean absolute row error, 0.1 mm pixels"});
     report.add({prefix + ": board pose rotation error", board_deg / usable_views, "deg", "", "mean over views, true intrinsics"});
     report.add({prefix + ": board pose translation error", board_mm / usable_views, "mm", "", ""});
-    report.add({prefix + ": calibrate camera |fx error|", fx_err, "px", "", "mean over recordings, true fx 617"});
+    report.add({prefix + ": calibrate camera |fx error|", intrinsic_err[0], "px", "", "mean over recordings, true fx 617"});
+    report.add({prefix + ": calibrate camera reported fx sd", fx_sd, "px", "", "mean over recordings"});
+    report.add({prefix + ": calibrate camera |fy error|", intrinsic_err[1], "px", "", "true 617"});
+    report.add({prefix + ": calibrate camera |cx error|", intrinsic_err[2], "px", "", "true 320"});
+    report.add({prefix + ": calibrate camera |cy error|", intrinsic_err[3], "px", "", "true 240"});
+    report.add({prefix + ": calibrate camera |k1 error|", intrinsic_err[4], "", "", "true -0.05"});
+    report.add({prefix + ": calibrate camera |k2 error|", intrinsic_err[5], "", "", "true 0"});
     report.add({prefix + ": measuring a view", measure_s / measured_views, "s", "", "board pose and floor line"});
     for (const bool true_intrinsics : {true, false}) {
       for (const int n : counts) {

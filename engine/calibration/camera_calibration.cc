@@ -1,5 +1,7 @@
 #include "engine/calibration/camera_calibration.h"
 
+#include <cstdio>
+
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
 #include <opencv2/imgproc.hpp>
@@ -22,14 +24,49 @@ std::vector<cv::Point3f> board_points(const CheckerboardSpec& board) {
   return points;
 }
 
-// Half-size of the corner refinement window: most of a square, never across two.
+// Half-size of the corner refinement window: most of the closest spacing to a row or
+// column neighbour, never reaching the next corner. (Half the spacing gains ~5% in
+// corner noise on simulated views but loses a tilted, blurred view of OpenCV's set.)
 int refinement_half_window(const std::vector<cv::Point2f>& corners, int cols) {
   double spacing = 1e9;
-  for (std::size_t k = 0; k + 1 < corners.size(); ++k) {
-    if (static_cast<int>((k + 1) % static_cast<std::size_t>(cols)) == 0) continue;  // row end
-    spacing = std::min(spacing, static_cast<double>(cv::norm(corners[k + 1] - corners[k])));
+  const std::size_t step = static_cast<std::size_t>(cols);
+  for (std::size_t k = 0; k < corners.size(); ++k) {
+    if ((k + 1) % step != 0 && k + 1 < corners.size()) spacing = std::min(spacing, static_cast<double>(cv::norm(corners[k + 1] - corners[k])));
+    if (k + step < corners.size()) spacing = std::min(spacing, static_cast<double>(cv::norm(corners[k + step] - corners[k])));
   }
   return std::clamp(static_cast<int>(0.4 * spacing), 2, 11);
+}
+
+struct Fit {
+  cv::Mat K, distortion;
+  std::vector<cv::Mat> rvecs, tvecs;
+  cv::Mat sd;  // OpenCV's order: fx fy cx cy k1 k2 p1 p2 k3 ...
+  double rms_px = 0.0;
+};
+
+// One Levenberg-Marquardt fit, from `start`'s intrinsics unless `from_start` is false
+// (OpenCV's closed-form start).
+Fit fit_intrinsics(const std::vector<std::vector<cv::Point3f>>& object_points,
+                   const std::vector<std::vector<cv::Point2f>>& image_points, cv::Size size, const Fit& start,
+                   int flags, bool from_start = true) {
+  Fit fit;
+  fit.K = start.K.clone();
+  fit.distortion = start.distortion.clone();
+  cv::Mat extrinsic_sd, per_view;
+  fit.rms_px = cv::calibrateCamera(object_points, image_points, size, fit.K, fit.distortion, fit.rvecs, fit.tvecs,
+                                   fit.sd, extrinsic_sd, per_view, flags | (from_start ? cv::CALIB_USE_INTRINSIC_GUESS : 0));
+  return fit;
+}
+
+std::string fixed(double value, int digits) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.*f", digits, value);
+  return text;
+}
+
+bool significant(const Fit& fit, int index) {
+  const double sd = fit.sd.at<double>(index + 4);
+  return std::abs(fit.distortion.at<double>(index)) > 3.0 * sd;
 }
 
 std::vector<double> per_view_rms(const std::vector<std::vector<cv::Point3f>>& object_points,
@@ -62,6 +99,7 @@ std::string CheckerboardSpec::check() const {
 std::string CameraCalibrationOptions::check() const {
   if (min_views < 3) return "min_views must be at least 3";
   if (!(min_coverage >= 0.0 && min_coverage <= 1.0)) return "min_coverage must be in [0, 1]";
+  if (!(k3_min_coverage >= 0.0 && k3_min_coverage <= 1.0)) return "k3_min_coverage must be in [0, 1]";
   return {};
 }
 
@@ -98,7 +136,8 @@ CameraCalibration calibrate_camera(const std::vector<cv::Mat>& images, const std
                                            cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE);
     if (view.found) {
       const int half = refinement_half_window(corners, board.inner_cols);
-      cv::cornerSubPix(grey, corners, cv::Size(half, half), cv::Size(-1, -1),
+      // The dead zone skips the centre pixels, whose gradient is noise around a saddle.
+      cv::cornerSubPix(grey, corners, cv::Size(half, half), cv::Size(1, 1),
                        cv::TermCriteria(cv::TermCriteria::EPS | cv::TermCriteria::COUNT, 50, 1e-3));
       for (const cv::Point2f& c : corners) {
         covered.at<unsigned char>(std::clamp(static_cast<int>(c.y * kCoverageRows / result.height), 0, kCoverageRows - 1),
@@ -129,24 +168,54 @@ CameraCalibration calibrate_camera(const std::vector<cv::Mat>& images, const std
   int flags = 0;
   if (options.fix_aspect_ratio) flags |= cv::CALIB_FIX_ASPECT_RATIO;
   if (options.zero_tangential) flags |= cv::CALIB_ZERO_TANGENT_DIST;
-  if (options.fix_k3) flags |= cv::CALIB_FIX_K3;
   std::vector<std::vector<cv::Point3f>> object_points(image_points.size(), board_points(board));
-  cv::Mat K = cv::Mat::eye(3, 3, CV_64F), distortion = cv::Mat::zeros(5, 1, CV_64F);
-  std::vector<cv::Mat> rvecs, tvecs;
   progress.begin("calibrate", 0);
   const cv::Size size(result.width, result.height);
   // Two stages: small boards (a probe camera sees millimetre squares) leave OpenCV's
   // closed-form start far off, and the full model then settles in a wrong minimum
   // (fx 50% off on simulated recordings). A pinhole with a centred principal point and
   // no distortion is well conditioned; its focal length seeds the full fit.
-  cv::calibrateCamera(object_points, image_points, size, K, distortion, rvecs, tvecs,
-                      cv::CALIB_FIX_PRINCIPAL_POINT | cv::CALIB_FIX_ASPECT_RATIO | cv::CALIB_ZERO_TANGENT_DIST |
-                          cv::CALIB_FIX_K1 | cv::CALIB_FIX_K2 | cv::CALIB_FIX_K3);
-  result.rms_px = cv::calibrateCamera(object_points, image_points, size, K, distortion, rvecs, tvecs,
-                                      flags | cv::CALIB_USE_INTRINSIC_GUESS);
+  Fit seed;
+  seed.K = cv::Mat::eye(3, 3, CV_64F);
+  seed.distortion = cv::Mat::zeros(5, 1, CV_64F);
+  seed = fit_intrinsics(object_points, image_points, size, seed,
+                        cv::CALIB_FIX_PRINCIPAL_POINT | cv::CALIB_FIX_ASPECT_RATIO | cv::CALIB_ZERO_TANGENT_DIST |
+                            cv::CALIB_FIX_K1 | cv::CALIB_FIX_K2 | cv::CALIB_FIX_K3,
+                        false);
+  // The distortion model, chosen by the data: k3 only where the views reach the
+  // image edges and the fit supports it; then k2 likewise.
+  std::string model_note;
+  const auto choose_model = [&](const Fit& start) {
+    const int base = flags | (options.k2 == DistortionTerm::kFix ? cv::CALIB_FIX_K2 : 0);
+    int model = base | (options.k3 == DistortionTerm::kFit ? 0 : cv::CALIB_FIX_K3);
+    model_note.clear();
+    if (options.k3 == DistortionTerm::kAuto && result.coverage < options.k3_min_coverage) {
+      model_note = "k3 held at 0: the views cover " + fixed(100.0 * result.coverage, 0) + "% of the image, under " +
+                   fixed(100.0 * options.k3_min_coverage, 0) + "%";
+    } else if (options.k3 == DistortionTerm::kAuto) {
+      const Fit free = fit_intrinsics(object_points, image_points, size, start, base);
+      if (significant(free, 4)) {
+        model &= ~cv::CALIB_FIX_K3;
+      } else {
+        model_note = "k3 held at 0: the fitted " + fixed(free.distortion.at<double>(4), 4) + " is within 3 sd (sd " +
+                     fixed(free.sd.at<double>(8), 4) + ")";
+      }
+    }
+    if (options.k2 == DistortionTerm::kAuto && (model & cv::CALIB_FIX_K3) != 0) {
+      const Fit k1k2 = fit_intrinsics(object_points, image_points, size, start, model);
+      if (!significant(k1k2, 1)) {
+        model |= cv::CALIB_FIX_K2;
+        model_note += std::string(model_note.empty() ? "" : "; ") + "k2 held at 0: the fitted " +
+                      fixed(k1k2.distortion.at<double>(1), 4) + " is within 3 sd (sd " + fixed(k1k2.sd.at<double>(5), 4) + ")";
+      }
+    }
+    return model;
+  };
+  int model = choose_model(seed);
+  Fit fit = fit_intrinsics(object_points, image_points, size, seed, model);
   // A view whose corners were mis-detected (a blurred corner snapping to its neighbour)
   // drags the whole fit; drop views far worse than the rest, once, and refit.
-  std::vector<double> view_rms = per_view_rms(object_points, image_points, rvecs, tvecs, K, distortion);
+  std::vector<double> view_rms = per_view_rms(object_points, image_points, fit.rvecs, fit.tvecs, fit.K, fit.distortion);
   std::vector<double> sorted = view_rms;
   std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
   const double limit = std::max(0.5, 4.0 * sorted[sorted.size() / 2]);
@@ -170,10 +239,22 @@ CameraCalibration calibrate_camera(const std::vector<cv::Mat>& images, const std
     image_points = std::move(kept_points);
     used = std::move(kept_used);
     object_points.resize(image_points.size());
-    result.rms_px = cv::calibrateCamera(object_points, image_points, size, K, distortion, rvecs, tvecs,
-                                        flags | cv::CALIB_USE_INTRINSIC_GUESS);
-    view_rms = per_view_rms(object_points, image_points, rvecs, tvecs, K, distortion);
+    model = choose_model(seed);
+    fit = fit_intrinsics(object_points, image_points, size, seed, model);
+    view_rms = per_view_rms(object_points, image_points, fit.rvecs, fit.tvecs, fit.K, fit.distortion);
   }
+  result.rms_px = fit.rms_px;
+  result.distortion_model = std::string("k1") + ((model & cv::CALIB_FIX_K2) ? "" : " k2") +
+                            ((model & cv::CALIB_ZERO_TANGENT_DIST) ? "" : " p1 p2") + ((model & cv::CALIB_FIX_K3) ? "" : " k3");
+  if (!model_note.empty()) result.distortion_model += " (" + model_note + ")";
+  const cv::Mat& K = fit.K;
+  const cv::Mat& distortion = fit.distortion;
+  const std::vector<cv::Mat>& rvecs = fit.rvecs;
+  const std::vector<cv::Mat>& tvecs = fit.tvecs;
+  for (int i = 0; i < 4; ++i) result.K_sd[static_cast<std::size_t>(i)] = fit.sd.at<double>(i);
+  // With fx tied to fy OpenCV reports fx's deviation as 0.
+  if (options.fix_aspect_ratio) result.K_sd[0] = result.K_sd[1] * K.at<double>(0, 0) / K.at<double>(1, 1);
+  for (int i = 0; i < 5; ++i) result.distortion_sd[static_cast<std::size_t>(i)] = fit.sd.at<double>(i + 4);
   progress.end();
   for (int i = 0; i < 9; ++i) result.K[static_cast<std::size_t>(i)] = K.at<double>(i / 3, i % 3);
   for (int i = 0; i < 5; ++i) result.distortion[static_cast<std::size_t>(i)] = distortion.at<double>(i);
@@ -200,7 +281,8 @@ nlohmann::json calibration_to_json(const CameraCalibration& c) {
     views.push_back(std::move(view));
   }
   return {{"width", c.width}, {"height", c.height}, {"K", c.K}, {"distortion", c.distortion},
-          {"rms_px", c.rms_px}, {"coverage", c.coverage}, {"views", views}, {"warnings", c.warnings}};
+          {"rms_px", c.rms_px}, {"coverage", c.coverage}, {"K_sd", c.K_sd}, {"distortion_sd", c.distortion_sd},
+          {"distortion_model", c.distortion_model}, {"views", views}, {"warnings", c.warnings}};
 }
 
 }  // namespace skinmap

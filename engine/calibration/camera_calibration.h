@@ -23,10 +23,19 @@ struct CheckerboardSpec {
   std::string check() const;
 };
 
+// Whether a higher radial distortion term is fitted: kAuto fits it only when the views
+// reach the image edges and the fitted value is significant (over 3 standard
+// deviations); an unsupported term trades off against the focal length.
+enum class DistortionTerm { kAuto, kFit, kFix };
+
 struct CameraCalibrationOptions {
   bool fix_aspect_ratio = false;  // fx = fy (OpenCV's CALIB_FIX_ASPECT_RATIO)
   bool zero_tangential = false;   // p1 = p2 = 0
-  bool fix_k3 = false;            // k3 = 0: safer with few or central views
+  DistortionTerm k3 = DistortionTerm::kAuto;
+  DistortionTerm k2 = DistortionTerm::kAuto;  // kAuto drops k2 only once k3 is dropped
+  // Coverage (as below) the views must reach before kAuto may fit k3: that of a
+  // recording not warned about.
+  double k3_min_coverage = 0.6;
   int min_views = 4;              // fewer usable views is an error
   // Fraction of the image grid cells (8 x 6) that corners must reach before no warning.
   double min_coverage = 0.6;
@@ -46,6 +55,11 @@ struct CameraCalibration {
   int height = 0;
   std::array<double, 9> K{};
   std::array<double, 5> distortion{};
+  // One standard deviation of fx, fy, cx, cy and of the distortion terms, from the
+  // fit's covariance scaled by its residual (0 for a term held fixed).
+  std::array<double, 4> K_sd{};
+  std::array<double, 5> distortion_sd{};
+  std::string distortion_model;  // the terms fitted and why any was held at 0
   double rms_px = 0.0;
   double coverage = 0.0;  // fraction of grid cells with at least one corner
   std::vector<CalibrationView> views;
@@ -58,7 +72,8 @@ CameraCalibration calibrate_camera(const std::vector<cv::Mat>& images, const std
                                    const CheckerboardSpec& board, const CameraCalibrationOptions& options,
                                    Progress& progress);
 
-// {"width","height","K","distortion","rms_px","coverage","views":[...],"warnings":[...]}:
+// {"width","height","K","distortion","rms_px","coverage","K_sd","distortion_sd",
+// "distortion_model","views":[...],"warnings":[...]}:
 // its first four fields are a session's `camera` block.
 nlohmann::json calibration_to_json(const CameraCalibration& calibration);
 

@@ -151,6 +151,115 @@ double sample(const cv::Mat& image, const Eigen::Vector2d& p) {
   return (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
 }
 
+// A window of the grey image in linear light (grey^gamma), smoothed there.
+struct LinearLight {
+  cv::Mat image;
+  Eigen::Vector2d origin = Eigen::Vector2d::Zero();  // of the window in the image
+  double gamma = 1.0;
+  double at(const Eigen::Vector2d& p) const { return sample(image, p - origin); }
+};
+
+LinearLight linear_light(const cv::Mat& grey, const cv::Rect& window, double gamma) {
+  LinearLight out;
+  out.origin = Eigen::Vector2d(window.x, window.y);
+  out.gamma = gamma;
+  grey(window).convertTo(out.image, CV_32F, 1.0 / 255.0);
+  if (gamma != 1.0) cv::pow(out.image, gamma, out.image);
+  cv::GaussianBlur(out.image, out.image, cv::Size(0, 0), 1.0);
+  return out;
+}
+
+// Skewness of the edge's derivative across the four sides of `outline` (positive
+// when its tail reaches out into the skin). A blurred edge is symmetric in radiance: a
+// gamma-encoded one leans, and the gamma that straightens it is the camera's.
+double edge_skew(const LinearLight& light, const Corners& outline) {
+  constexpr double kStep = 0.5;
+  const double longest = std::max({(outline[1] - outline[0]).norm(), (outline[2] - outline[1]).norm(),
+                                   (outline[3] - outline[2]).norm(), (outline[0] - outline[3]).norm()});
+  const int half = static_cast<int>(std::ceil(std::max(4.0, 0.15 * longest) / kStep));
+  const int tail = static_cast<int>(4.0 / kStep);
+  Eigen::Vector2d centre = Eigen::Vector2d::Zero();
+  for (const Eigen::Vector2d& c : outline) centre += c / 4.0;
+  std::vector<double> profile(static_cast<std::size_t>(2 * half + 1));
+  std::vector<double> skews;
+  for (std::size_t s = 0; s < 4; ++s) {
+    const Eigen::Vector2d& a = outline[s];
+    const Eigen::Vector2d& b = outline[(s + 1) % 4];
+    Eigen::Vector2d outward = Eigen::Vector2d(-(b - a).y(), (b - a).x()).normalized();
+    if (outward.dot(0.5 * (a + b) - centre) < 0.0) outward = -outward;
+    for (int j = 0; j < 16; ++j) {
+      const Eigen::Vector2d p0 = a + (b - a) * (0.15 + 0.7 * j / 15.0);
+      bool inside = true;
+      for (int k = -half; k <= half && inside; ++k) {
+        profile[static_cast<std::size_t>(k + half)] = light.at(p0 + (k * kStep) * outward);
+        inside = !std::isnan(profile[static_cast<std::size_t>(k + half)]);
+      }
+      if (!inside) continue;
+      int peak = -1;
+      double peak_slope = 0.0;
+      for (int k = 1; k + 1 < static_cast<int>(profile.size()); ++k) {
+        const double d = profile[static_cast<std::size_t>(k + 1)] - profile[static_cast<std::size_t>(k - 1)];
+        if (d > peak_slope) peak_slope = d, peak = k;
+      }
+      if (peak - tail < 1 || peak + tail + 1 >= static_cast<int>(profile.size())) continue;
+      double w = 0.0, m1 = 0.0;
+      for (int k = peak - tail; k <= peak + tail; ++k) {
+        const double d = std::max(0.0, profile[static_cast<std::size_t>(k + 1)] - profile[static_cast<std::size_t>(k - 1)]);
+        w += d;
+        m1 += d * k;
+      }
+      if (!(w > 0.0)) continue;
+      const double c = m1 / w;
+      double m2 = 0.0, m3 = 0.0;
+      for (int k = peak - tail; k <= peak + tail; ++k) {
+        const double d = std::max(0.0, profile[static_cast<std::size_t>(k + 1)] - profile[static_cast<std::size_t>(k - 1)]);
+        m2 += d * (k - c) * (k - c) / w;
+        m3 += d * (k - c) * (k - c) * (k - c) / w;
+      }
+      if (!(m2 > 0.0)) continue;
+      skews.push_back(m3 / std::pow(m2, 1.5));
+    }
+  }
+  // The mean of the middle half: a dot or a skin line touching the side skews its own
+  // profiles only.
+  if (skews.size() < 8) return std::nan("");
+  std::sort(skews.begin(), skews.end());
+  double sum = 0.0;
+  const std::size_t lo = skews.size() / 4, hi = skews.size() - skews.size() / 4;
+  for (std::size_t i = lo; i < hi; ++i) sum += skews[i];
+  return sum / static_cast<double>(hi - lo);
+}
+
+// The candidate's surroundings in linear light at the camera's gamma: `gamma` when
+// given, else the one (in [1, 2.8]) under which its edges are symmetric.
+LinearLight linear_light_around(const cv::Mat& grey, const Corners& outline, double gamma) {
+  double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
+  for (const Eigen::Vector2d& c : outline) {
+    x0 = std::min(x0, c.x()), y0 = std::min(y0, c.y()), x1 = std::max(x1, c.x()), y1 = std::max(y1, c.y());
+  }
+  const double margin = 0.5 * std::max(x1 - x0, y1 - y0) + 8.0;
+  const cv::Rect window = cv::Rect(cv::Point(static_cast<int>(x0 - margin), static_cast<int>(y0 - margin)),
+                                   cv::Point(static_cast<int>(x1 + margin) + 1, static_cast<int>(y1 + margin) + 1)) &
+                          cv::Rect(0, 0, grey.cols, grey.rows);
+  if (gamma > 0.0) return linear_light(grey, window, gamma);
+  // Skewness falls steadily with gamma: the root between the two tried gammas where it
+  // changes sign, else the end nearer zero.
+  constexpr std::array<double, 4> kGammas = {1.0, 1.6, 2.2, 2.8};
+  std::array<double, 4> skew;
+  for (std::size_t i = 0; i < kGammas.size(); ++i) skew[i] = edge_skew(linear_light(grey, window, kGammas[i]), outline);
+  double chosen = 2.2;  // a video camera's when the edges cannot tell
+  if (std::none_of(skew.begin(), skew.end(), [](double v) { return std::isnan(v); })) {
+    chosen = std::abs(skew.front()) < std::abs(skew.back()) ? kGammas.front() : kGammas.back();
+    for (std::size_t i = 0; i + 1 < kGammas.size(); ++i) {
+      if ((skew[i] > 0.0) != (skew[i + 1] > 0.0)) {
+        chosen = kGammas[i] + (kGammas[i + 1] - kGammas[i]) * skew[i] / (skew[i] - skew[i + 1]);
+        break;
+      }
+    }
+  }
+  return linear_light(grey, window, chosen);
+}
+
 // Mean of `image` over the part of the square (in the unit frame of H) [lo, hi]^2, by
 // a regular grid of samples.
 double mean_over(const cv::Mat& image, const cv::Matx33d& H, double lo, double hi, int n,
@@ -174,6 +283,8 @@ struct SideFit {
   Eigen::Vector3d line = Eigen::Vector3d::Zero();
   double support = 0.0;  // inliers over points sampled
   double rms = 0.0;
+  std::vector<Eigen::Vector2d> edge_points;  // every edge point found across the side
+  int samples = 0;                           // places along the side looked at
 };
 
 // Total least squares line through `points[k]` for the selected k.
@@ -191,6 +302,33 @@ Eigen::Vector3d fit_line(const std::vector<Eigen::Vector2d>& points, const std::
   return {normal.x(), normal.y(), -normal.dot(mean)};
 }
 
+constexpr double kInlierPx = 0.8;
+
+// The offset c of the line n.p + c = 0 (n = `normal`, unit) that most of `points` lie
+// within kInlierPx of, and how many do.
+std::pair<double, int> offset_along(const std::vector<Eigen::Vector2d>& points, const Eigen::Vector2d& normal) {
+  std::vector<double> offsets;
+  offsets.reserve(points.size());
+  for (const Eigen::Vector2d& p : points) offsets.push_back(normal.dot(p));
+  std::sort(offsets.begin(), offsets.end());
+  std::size_t best_begin = 0, best_count = 0;
+  for (std::size_t i = 0, j = 0; i < offsets.size(); ++i) {
+    while (offsets[j] < offsets[i] - 2.0 * kInlierPx) ++j;
+    if (i - j + 1 > best_count) {
+      best_count = i - j + 1;
+      best_begin = j;
+    }
+  }
+  double mean = 0.0;
+  for (std::size_t k = best_begin; k < best_begin + best_count; ++k) mean += offsets[k] / static_cast<double>(best_count);
+  return {-mean, static_cast<int>(best_count)};
+}
+
+// Angle (rad) between two lines.
+double line_angle(const Eigen::Vector3d& l, const Eigen::Vector3d& m) {
+  return std::acos(std::min(1.0, std::abs(l.head<2>().normalized().dot(m.head<2>().normalized()))));
+}
+
 // One side of a candidate, from corner a to corner b with `outward` its normal away
 // from the square: at points along it, the first dark-to-light step across it going
 // out from `window` px inside (a quarter of the way up from ink to skin: below the grey
@@ -199,7 +337,12 @@ Eigen::Vector3d fit_line(const std::vector<Eigen::Vector2d>& points, const std::
 // kept when the ink side is darker and the skin side lighter than `mid` by `min_step`
 // overall (a dot or hair touching the side leaves no such step). RANSAC along the side
 // then finds the line most points agree on; glints and refraction lumps are outliers.
-SideFit fit_side(const cv::Mat& smooth, const Eigen::Vector2d& a, const Eigen::Vector2d& b,
+//
+// The derivative peak is taken on `radiance` (the image in linear light, smoothed
+// there): a blurred edge is symmetric in radiance, while in gamma-encoded grey its
+// steepest point lies on the dark side, so every side would move inward by a fraction
+// of the blur - a defocused 3 mm square measured ~3% small, the metric scale 3% large.
+SideFit fit_side(const cv::Mat& smooth, const LinearLight& radiance, const Eigen::Vector2d& a, const Eigen::Vector2d& b,
                  const Eigen::Vector2d& outward, double window, double ink_level, double skin_level) {
   SideFit fit;
   const double mid = 0.5 * (ink_level + skin_level), min_step = 0.35 * (skin_level - ink_level);
@@ -208,7 +351,7 @@ SideFit fit_side(const cv::Mat& smooth, const Eigen::Vector2d& a, const Eigen::V
   const int n = std::clamp(static_cast<int>(length / 1.5), 8, 64);
   constexpr double kStep = 0.5;
   const int half = static_cast<int>(std::ceil(window / kStep));
-  std::vector<double> profile(static_cast<std::size_t>(2 * half + 1));
+  std::vector<double> profile(static_cast<std::size_t>(2 * half + 1)), light(profile.size());
   std::vector<Eigen::Vector2d> points;
   for (int j = 0; j < n; ++j) {
     const Eigen::Vector2d p0 = a + (b - a) * (0.12 + 0.76 * j / (n - 1.0));
@@ -217,6 +360,7 @@ SideFit fit_side(const cv::Mat& smooth, const Eigen::Vector2d& a, const Eigen::V
       const double v = sample(smooth, p0 + (k * kStep) * outward);
       if (std::isnan(v)) inside = false;
       profile[static_cast<std::size_t>(k + half)] = v;
+      light[static_cast<std::size_t>(k + half)] = radiance.at(p0 + (k * kStep) * outward);
     }
     // Relative to the ink where the profile starts: light scattered in the gel and
     // vignetting lift the ink's grey near some sides.
@@ -227,20 +371,20 @@ SideFit fit_side(const cv::Mat& smooth, const Eigen::Vector2d& a, const Eigen::V
     int crossing = 1;
     while (crossing < static_cast<int>(profile.size()) && profile[static_cast<std::size_t>(crossing)] < first_step) ++crossing;
     if (crossing >= static_cast<int>(profile.size())) continue;
+    auto slope_at = [&](int k) {
+      return light[static_cast<std::size_t>(k + 1)] - light[static_cast<std::size_t>(k - 1)];
+    };
     int best = -1;
     double best_slope = 0.0;
     const int reach = static_cast<int>(2.0 / kStep);
     for (int k = std::max(1, crossing - reach); k <= std::min(crossing + reach, static_cast<int>(profile.size()) - 2); ++k) {
-      const double slope = profile[static_cast<std::size_t>(k + 1)] - profile[static_cast<std::size_t>(k - 1)];
+      const double slope = slope_at(k);
       if (slope > best_slope) {
         best_slope = slope;
         best = k;
       }
     }
     if (best < 2 || best + 2 >= static_cast<int>(profile.size())) continue;
-    auto slope_at = [&](int k) {
-      return profile[static_cast<std::size_t>(k + 1)] - profile[static_cast<std::size_t>(k - 1)];
-    };
     const double s0 = slope_at(best - 1), s1 = slope_at(best), s2 = slope_at(best + 1);
     const double curvature = s0 - 2.0 * s1 + s2;
     const double offset = curvature < 0.0 ? std::clamp(0.5 * (s0 - s2) / curvature, -0.5, 0.5) : 0.0;
@@ -250,8 +394,9 @@ SideFit fit_side(const cv::Mat& smooth, const Eigen::Vector2d& a, const Eigen::V
     if (std::isnan(ink) || std::isnan(skin) || skin - ink < min_step || ink > mid || skin < mid) continue;
     points.push_back(p0 + edge * outward);
   }
+  fit.edge_points = points;
+  fit.samples = n;
   if (points.size() < 4) return fit;
-  constexpr double kInlierPx = 0.8;
   std::mt19937 random(12345u);
   std::uniform_int_distribution<int> pick(0, static_cast<int>(points.size()) - 1);
   std::vector<int> best_inliers;
@@ -334,9 +479,77 @@ std::pair<double, double> side_levels(const cv::Mat& smooth, const Eigen::Vector
   return {side_ink, side_skin};
 }
 
+// A small marker is seen almost affinely, so its opposite sides are parallel (within
+// ~2 degrees even at 45 degrees of tilt). Where they are not, ink touching one of them
+// (a tattoo blob merged with the square) has had its outer outline taken for that side
+// over part of its length. The pair is then refitted as two parallel lines: the
+// direction most edge points of both sides agree on (RANSAC over directions through
+// pairs of either side's points, each side taking its best offset), then least squares
+// with one shared normal. The bent side keeps its points on the true edge.
+void fit_parallel_pair(SideFit& a, SideFit& b) {
+  std::vector<Eigen::Vector2d> directions = {a.line.head<2>(), b.line.head<2>()};
+  std::mt19937 random(54321u);
+  for (const SideFit* side : {&a, &b}) {
+    const std::vector<Eigen::Vector2d>& p = side->edge_points;
+    if (p.size() < 2) continue;
+    std::uniform_int_distribution<std::size_t> pick(0, p.size() - 1);
+    for (int k = 0; k < 24; ++k) {
+      const std::size_t i = pick(random), j = pick(random);
+      if ((p[i] - p[j]).norm() < 8.0) continue;
+      directions.push_back(line_through(p[i], p[j]).head<2>());
+    }
+  }
+  Eigen::Vector2d normal = directions[0];
+  int best = -1;
+  for (const Eigen::Vector2d& n : directions) {
+    const int count = offset_along(a.edge_points, n).second + offset_along(b.edge_points, n).second;
+    if (count > best) {
+      best = count;
+      normal = n;
+    }
+  }
+  // Least squares on the inliers, one normal for both: the eigenvector of the summed
+  // scatter of each side's inliers about their own mean.
+  for (int round = 0; round < 2; ++round) {
+    Eigen::Matrix2d scatter = Eigen::Matrix2d::Zero();
+    for (const SideFit* side : {&a, &b}) {
+      const double c = offset_along(side->edge_points, normal).first;
+      std::vector<Eigen::Vector2d> inliers;
+      for (const Eigen::Vector2d& p : side->edge_points) {
+        if (std::abs(normal.dot(p) + c) < kInlierPx) inliers.push_back(p);
+      }
+      if (inliers.size() < 2) continue;
+      Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+      for (const Eigen::Vector2d& p : inliers) mean += p / static_cast<double>(inliers.size());
+      for (const Eigen::Vector2d& p : inliers) scatter += (p - mean) * (p - mean).transpose();
+    }
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> solver(scatter);
+    normal = solver.eigenvectors().col(0);
+  }
+  for (SideFit* side : {&a, &b}) {
+    const auto [c, count] = offset_along(side->edge_points, normal);
+    double sum = 0.0;
+    for (const Eigen::Vector2d& p : side->edge_points) {
+      const double r = normal.dot(p) + c;
+      if (std::abs(r) < kInlierPx) sum += r * r;
+    }
+    side->line = Eigen::Vector3d(normal.x(), normal.y(), c);
+    side->support = static_cast<double>(count) / std::max(1, side->samples);
+    side->rms = count > 0 ? std::sqrt(sum / static_cast<double>(count)) : 0.0;
+  }
+}
+
+void make_opposite_sides_parallel(std::array<SideFit, 4>& fits, const ScaleMarkerOptions& options) {
+  for (std::size_t s = 0; s < 2; ++s) {
+    if (line_angle(fits[s].line, fits[s + 2].line) <= options.max_opposite_side_angle_deg * M_PI / 180.0) continue;
+    fit_parallel_pair(fits[s], fits[s + 2]);
+  }
+}
+
 // Sub-pixel corners of a candidate from its four fitted sides: a wide search around
 // the rough outline, then a narrow one around the first fit.
-std::optional<Refined> refine(const cv::Mat& smooth, const Corners& rough, const ScaleMarkerOptions& options) {
+std::optional<Refined> refine(const cv::Mat& smooth, const LinearLight& radiance, const Corners& rough,
+                              const ScaleMarkerOptions& options) {
   const double longest = side_range(rough).second;
   const auto level = ink_and_skin(smooth, rough);
   if (!level) return std::nullopt;
@@ -347,25 +560,29 @@ std::optional<Refined> refine(const cv::Mat& smooth, const Corners& rough, const
   for (int pass = 0; pass < 2; ++pass) {
     const double window = pass == 0 ? std::max(3.0, 0.15 * longest) : 2.5;
     const Eigen::Vector2d centre = centre_of(current);
-    std::array<Eigen::Vector3d, 4> lines;
-    double support = 0.0, min_support = 1.0, rms = 0.0;
+    std::array<SideFit, 4> fits;
     for (std::size_t s = 0; s < 4; ++s) {
       const Eigen::Vector2d& a = current[s];
       const Eigen::Vector2d& b = current[(s + 1) % 4];
       Eigen::Vector2d outward = Eigen::Vector2d(-(b - a).y(), (b - a).x()).normalized();
       if (outward.dot(0.5 * (a + b) - centre) < 0.0) outward = -outward;
       const auto [side_ink, side_skin] = side_levels(smooth, a, b, outward, std::max(3.0, 0.12 * longest), ink, skin);
-      const SideFit fit = fit_side(smooth, a, b, outward, window, side_ink, side_skin);
-      if (fit.support < options.min_side_support) return std::nullopt;
-      lines[s] = fit.line;
-      support += fit.support / 4.0;
-      min_support = std::min(min_support, fit.support);
-      rms += fit.rms * fit.rms / 4.0;
+      fits[s] = fit_side(smooth, radiance, a, b, outward, window, side_ink, side_skin);
+      if (fits[s].support < options.min_side_support) return std::nullopt;
+    }
+    make_opposite_sides_parallel(fits, options);
+    std::array<Eigen::Vector3d, 4> lines;
+    double support = 0.0, min_support = 1.0, rms = 0.0;
+    for (std::size_t s = 0; s < 4; ++s) {
+      lines[s] = fits[s].line;
+      support += fits[s].support / 4.0;
+      min_support = std::min(min_support, fits[s].support);
+      rms += fits[s].rms * fits[s].rms / 4.0;
     }
     Corners next;
     for (std::size_t s = 0; s < 4; ++s) {
       const auto x = intersect(lines[(s + 3) % 4], lines[s]);
-      if (!x || (*x - rough[s]).norm() > 0.3 * longest) return std::nullopt;
+      if (!x || (*x - rough[s]).norm() > 0.4 * longest) return std::nullopt;
       next[s] = *x;
     }
     current = next;
@@ -568,6 +785,24 @@ cv::Mat darker_than_local_skin(const cv::Mat& grey) {
   return dark;
 }
 
+// The marker among the squares that passed as one: a square at a satellite's place of a
+// larger one is that satellite (merged with tattoo ink into a square of its own, with
+// the marker's other satellites and dots around it); of the rest, the most confident.
+std::optional<ScaleMarkerDetection> choose_marker(const std::vector<ScaleMarkerDetection>& accepted,
+                                                  const ScaleMarkerOptions& options) {
+  std::optional<ScaleMarkerDetection> best;
+  for (const ScaleMarkerDetection& d : accepted) {
+    const bool satellite_of_another = std::any_of(accepted.begin(), accepted.end(), [&](const ScaleMarkerDetection& o) {
+      const double distance = (o.centre - d.centre).norm() / o.side_px;
+      return o.side_px > 1.2 * d.side_px && distance > 0.7 * options.min_satellite_distance &&
+             distance < options.max_satellite_distance;
+    });
+    if (satellite_of_another) continue;
+    if (!best || d.confidence > best->confidence) best = d;
+  }
+  return best;
+}
+
 }  // namespace
 
 std::string ScaleMarkerOptions::check() const {
@@ -578,7 +813,11 @@ std::string ScaleMarkerOptions::check() const {
   if (!(min_side_px >= 6.0 && max_side_px > min_side_px)) return "need 6 <= min_side_px < max_side_px";
   if (min_satellites < 0 || min_satellites > 4) return "min_satellites must be in [0, 4]";
   if (!(min_side_support > 0.0 && min_side_support <= 1.0)) return "min_side_support must be in (0, 1]";
+  if (!(max_opposite_side_angle_deg > 0.0 && max_opposite_side_angle_deg < 45.0))
+    return "max_opposite_side_angle_deg must be in (0, 45)";
   if (!(min_confidence >= 0.0 && min_confidence <= 1.0)) return "min_confidence must be in [0, 1]";
+  if (!(camera_gamma == 0.0 || (camera_gamma >= 1.0 && camera_gamma <= 3.0)))
+    return "camera_gamma must be 0 (from the edges) or in [1, 3]";
   return {};
 }
 
@@ -617,7 +856,7 @@ std::optional<ScaleMarkerDetection> detect_scale_marker(const cv::Mat& grey, con
 
   std::sort(blobs.begin(), blobs.end(), [](const DarkBlob& a, const DarkBlob& b) { return a.centroid.x() < b.centroid.x(); });
   cv::Mat smooth;
-  std::optional<ScaleMarkerDetection> best;
+  std::vector<ScaleMarkerDetection> accepted;
   std::vector<Eigen::Vector2d> verified;
   for (const auto& [rough, t] : candidates) {
     const double rough_side = std::sqrt(polygon_area(rough));
@@ -634,7 +873,7 @@ std::optional<ScaleMarkerDetection> detect_scale_marker(const cv::Mat& grey, con
       grey.convertTo(smooth, CV_32F);
       cv::GaussianBlur(smooth, smooth, cv::Size(0, 0), 1.0);
     }
-    const auto refined = refine(smooth, rough, options);
+    const auto refined = refine(smooth, linear_light_around(grey, rough, options.camera_gamma), rough, options);
     if (!refined) continue;
     verified.push_back(rough_centre);
     if (refined->ink_fill < 0.6) continue;  // glints and reflections cover the rest
@@ -650,7 +889,6 @@ std::optional<ScaleMarkerDetection> detect_scale_marker(const cv::Mat& grey, con
           // The main square is about 9 satellites large, its centre 4.2 satellite sides off.
           return b.area > 4.0 * area && b.area < 16.0 * area && (b.centroid - centre).squaredNorm() < 25.0 * area;
         })) {
-      continue;
     }
     const cv::Matx33d affine = unit_square_affine(refined->corners);
     const double density = ink_density_around(smooth, affine, 0.5 * (refined->ink + refined->skin));
@@ -668,7 +906,7 @@ std::optional<ScaleMarkerDetection> detect_scale_marker(const cv::Mat& grey, con
     const double contrast = std::clamp((refined->skin - refined->ink) / 60.0, 0.0, 1.0);
     const double confidence = (satellites / 4.0) * (0.4 + 0.6 * refined->support) * (0.6 + 0.4 * contrast) *
                               (0.6 + 0.4 * shortest / longest);
-    if (confidence < options.min_confidence || (best && best->confidence >= confidence)) continue;
+    if (confidence < options.min_confidence) continue;
     ScaleMarkerDetection detection;
     detection.corners = order_corners(refined->corners);
     detection.centre = centre_of(detection.corners);
@@ -678,9 +916,9 @@ std::optional<ScaleMarkerDetection> detect_scale_marker(const cv::Mat& grey, con
     detection.edge_support = refined->support;
     detection.edge_rms_px = refined->rms;
     detection.confidence = confidence;
-    best = detection;
+    accepted.push_back(detection);
   }
-  return best;
+  return choose_marker(accepted, options);
 }
 
 }  // namespace skinmap

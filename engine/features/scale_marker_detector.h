@@ -12,15 +12,17 @@
 // along the side and the ink and skin levels of that side (a gel reflection lights one
 // side of the marker far more than the others), so glints, gel lumps and touching blobs
 // that bend part of an edge are outliers rather than a bent corner; the corners are the
-// intersections of the lines. A side supported on less than half its length needs the
+// intersections of the lines. A marker this small is seen affinely, so opposite sides
+// that are not parallel mean touching ink took one side over most of its length: the
+// pair is refitted as parallel lines on the points both agree on. A side supported on less than half its length needs the
 // square solidly inked, and the corners must be those of a square seen at most ~45
 // degrees obliquely: the sides of a cluster of dots are tangents across skin.
 // Satellites are dark quadrilateral blobs (at any erosion depth; dots are not) in the
 // refined square's own (affine) frame in a symmetric layout on its axes or diagonals,
 // so sticker prints of either kind work; where the mask loses them (dark skin, glints,
 // tattoo ink) all four must be dark, and darker than around them, at one layout's
-// places. A square with a much larger dark quadrilateral next to it is a satellite, not
-// the marker. Amid dense ink (a tattoo) squares under three times `min_side_px` are not
+// places. A square with a much larger dark quadrilateral, or a larger accepted square,
+// next to it is a satellite, not the marker. Amid dense ink (a tattoo) squares under three times `min_side_px` are not
 // taken: their satellites would be the size of the tattoo's dots.
 #pragma once
 
@@ -48,8 +50,17 @@ struct ScaleMarkerOptions {
   // Fraction of points along each side that must lie on its fitted edge line: a side
   // three quarters covered by touching ink or a glint still locates the corner.
   double min_side_support = 0.25;
+  // Largest angle between opposite sides' fitted lines (deg) before the one bent by
+  // touching ink is refitted along the other.
+  double max_opposite_side_angle_deg = 3.0;
   // Reported confidence below this is no detection.
   double min_confidence = 0.5;
+  // The camera's output encoding, so that edges are located in linear light, where a
+  // blurred edge is symmetric (video cameras: about 2.2); 0: per candidate, the gamma
+  // under which its edges are symmetric. 1 (grey as it is) by default: with a sharp
+  // marker, or blur applied to encoded grey, that is exact; SLAM's metric scale asks
+  // for 0 (see SlamOptions::marker).
+  double camera_gamma = 1.0;
 
   std::string check() const;
 };

@@ -128,6 +128,7 @@ double marker_disagreement_px(const ScaleMarkerDetection& marker, const CameraMo
 
 struct ChainInputs {
   const std::vector<FrameFeatures>& features;
+  const std::vector<std::vector<std::int64_t>>& track_ids;  // empty with the SIFT front end
   const std::vector<std::optional<ScaleMarkerDetection>>& markers;
   const CameraModel& camera;
   const PlanarTrackerOptions& options;
@@ -145,14 +146,24 @@ bool link_frame(const ChainInputs& in, std::size_t i, std::size_t reference, Cha
   const PlanarTrackerOptions& options = in.options;
   PlanarFrameResult& out = chain.frames[i];
   const auto start = Clock::now();
-  const auto matches =
-      match_descriptors(in.features[reference].descriptors, in.features[i].descriptors, options.matching);
+  std::vector<cv::DMatch> matches;
   std::vector<Eigen::Vector2d> src, dst;
-  for (const cv::DMatch& m : matches) {
-    src.push_back(in.features[reference].undistorted[static_cast<std::size_t>(m.queryIdx)]);
-    dst.push_back(in.features[i].undistorted[static_cast<std::size_t>(m.trainIdx)]);
+  std::optional<HomographyEstimate> estimate;
+  // Shared tracks first; descriptors where the tracks do not join the two frames.
+  const bool by_track = !in.track_ids.empty();
+  for (const bool tracks : {true, false}) {
+    if (tracks && !by_track) continue;
+    if (!tracks && by_track && estimate && estimate->inlier_count >= options.min_inliers) break;
+    matches = tracks ? match_track_ids(in.track_ids[reference], in.track_ids[i])
+                     : match_descriptors(in.features[reference].descriptors, in.features[i].descriptors, options.matching);
+    src.clear();
+    dst.clear();
+    for (const cv::DMatch& m : matches) {
+      src.push_back(in.features[reference].undistorted[static_cast<std::size_t>(m.queryIdx)]);
+      dst.push_back(in.features[i].undistorted[static_cast<std::size_t>(m.trainIdx)]);
+    }
+    estimate = estimate_homography(src, dst, options.homography);
   }
-  const auto estimate = estimate_homography(src, dst, options.homography);
   seconds += seconds_since(start);
   std::optional<Eigen::Matrix3d> chained;
   if (estimate && estimate->inlier_count >= options.min_inliers) {
@@ -274,8 +285,18 @@ std::optional<Eigen::Vector3d> normal_from_chain(const ChainResult& chain, std::
 
 }  // namespace
 
+const char* to_string(PlanarFrontEnd front_end) { return front_end == PlanarFrontEnd::kKlt ? "klt" : "sift"; }
+
+std::optional<PlanarFrontEnd> planar_front_end_from_string(const std::string& name) {
+  if (name == "sift") return PlanarFrontEnd::kSift;
+  if (name == "klt") return PlanarFrontEnd::kKlt;
+  return std::nullopt;
+}
+
 std::string PlanarTrackerOptions::check() const {
   if (std::string bad = features.check(); !bad.empty()) return "features." + bad;
+  if (front_end != PlanarFrontEnd::kSift && front_end != PlanarFrontEnd::kKlt) return "front_end must be sift or klt";
+  if (std::string bad = tracking.check(); !bad.empty()) return "tracking." + bad;
   if (std::string bad = matching.check(); !bad.empty()) return "matching." + bad;
   if (std::string bad = homography.check(); !bad.empty()) return "homography." + bad;
   if (std::string bad = marker.check(); !bad.empty()) return "marker." + bad;
@@ -299,14 +320,27 @@ PlanarTrackingResult track_planar(CameraFrameSource& frames, const CameraModel& 
 
   // Pass 1: features and marker detections, one frame decoded at a time.
   std::vector<FrameFeatures> features(n);
+  std::vector<std::vector<std::int64_t>> track_ids;
+  std::optional<FeatureTrackFrontEnd> tracker;
+  if (options.front_end == PlanarFrontEnd::kKlt) {
+    tracker.emplace(options.features, options.tracking, camera);
+    track_ids.resize(n);
+  }
   std::vector<std::optional<ScaleMarkerDetection>> markers(n);
   progress.begin("extract features", static_cast<std::int64_t>(n));
   for (std::size_t i = 0; i < n; ++i) {
     progress.check_cancelled();
     const cv::Mat frame = frames.camera_frame(i);
     auto start = Clock::now();
-    const cv::Mat prepared = extractor.prepare(frame);
-    features[i] = extractor.extract_prepared(prepared);
+    if (tracker) {
+      TrackedFeatures tracked = tracker->next(frame);
+      features[i] = std::move(tracked.features);
+      track_ids[i] = std::move(tracked.track_ids);
+      result.keyframes += tracked.keyframe ? 1 : 0;
+    } else {
+      features[i] = extractor.extract_prepared(extractor.prepare(frame));
+      ++result.keyframes;
+    }
     result.feature_seconds += seconds_since(start);
     if (use_marker) {
       start = Clock::now();
@@ -329,7 +363,7 @@ PlanarTrackingResult track_planar(CameraFrameSource& frames, const CameraModel& 
       break;
     }
   }
-  ChainInputs inputs{features, markers, camera, options, result.metric};
+  ChainInputs inputs{features, track_ids, markers, camera, options, result.metric};
   progress.begin("track", 0);
   ChainResult chain = chain_from_anchor(inputs, anchor, anchor_homography, result.matching_seconds);
   // The marker fixes position, scale and in-plane direction; its tilt is refined from

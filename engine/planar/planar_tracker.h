@@ -19,14 +19,26 @@
 #include "engine/estimators/ransac_options.h"
 #include "engine/features/descriptor_matching.h"
 #include "engine/features/feature_extractor.h"
+#include "engine/features/feature_track_front_end.h"
 #include "engine/features/scale_marker_detector.h"
 #include "engine/geometry/rigid3.h"
 #include "engine/io/camera_frame_source.h"
 
 namespace skinmap {
 
+// kSift: SIFT on every frame, matched by descriptor (the thesis). kKlt: SIFT on
+// keyframes and Lucas-Kanade tracks between them, matched by track id (camera rate);
+// descriptors still link frames the tracks do not join.
+enum class PlanarFrontEnd { kSift, kKlt };
+
+const char* to_string(PlanarFrontEnd front_end);
+// "sift" or "klt"; nothing for another name.
+std::optional<PlanarFrontEnd> planar_front_end_from_string(const std::string& name);
+
 struct PlanarTrackerOptions {
-  FeatureOptions features;
+  FeatureOptions features;  // grey, CLAHE, SIFT (on keyframes only with kKlt)
+  PlanarFrontEnd front_end = PlanarFrontEnd::kSift;
+  FeatureTrackOptions tracking;  // kKlt only
   MatchOptions matching;
   RansacOptions homography;  // threshold in ideal (undistorted) pixels
   ScaleMarkerOptions marker;
@@ -53,6 +65,7 @@ struct PlanarTrackingResult {
   bool metric = false;  // the marker fixed the world frame and its scale
   // The anchor's plane tilt came from feature motion (else from the marker alone).
   bool plane_from_features = false;
+  int keyframes = 0;  // frames where SIFT ran (all of them with kSift)
   double feature_seconds = 0.0;
   double matching_seconds = 0.0;
   double marker_seconds = 0.0;

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <random>
 
+#include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -30,12 +31,17 @@ nlohmann::json row16(const Rigid3& r) {
 
 // The printed pattern with a white margin, as a texture in pattern coordinates, so the
 // renderer filters it like the skin (no jagged edges that would bias corner detection).
+// 64 texels per square, the margin a whole number of squares: every square edge stays
+// on a texel boundary in the mip levels a camera view samples (up to 1/16 square), so
+// the box-filtered, bilinearly read edge is centred where it is printed. With 0.01 mm
+// texels on 0.5 mm squares, edges fell inside coarse texels and corners moved by
+// ~0.1 px depending on where they lay on the board, a pattern no calibration averages out.
 MipTexture board_texture(const CalibrationOptions& o) {
-  const double texel = 0.01, margin = o.square_mm * 2;
+  const double texel = o.square_mm / 64, margin = o.square_mm * 2;
   const double u0 = -o.square_mm - margin, v0 = -o.square_mm - margin;
   const double w = (o.inner_corners_x + 1) * o.square_mm + 2 * margin;
   const double h = (o.inner_corners_y + 1) * o.square_mm + 2 * margin;
-  cv::Mat img(static_cast<int>(h / texel), static_cast<int>(w / texel), CV_16U);
+  cv::Mat img(static_cast<int>(std::lround(h / texel)), static_cast<int>(std::lround(w / texel)), CV_16U);
   for (int y = 0; y < img.rows; ++y) {
     for (int x = 0; x < img.cols; ++x) {
       const double u = u0 + (x + 0.5) * texel, v = v0 + (y + 0.5) * texel;
@@ -117,6 +123,26 @@ Rigid3 random_view(std::mt19937& rng, double distance_lo, double distance_hi, do
   const Eigen::Vector3d offset((2 * uni(rng) - 1) * 4.0, (2 * uni(rng) - 1) * 3.0, dist);
   // camera_from_pattern: the pattern centre lands at `offset` in the camera frame.
   return Rigid3::from_rotation_matrix(R, offset - R * centre_pattern);
+}
+
+// A view of a careful calibration session: the board centre at a random pixel of the
+// whole image, tilted 20-45 deg from facing the camera (from the line of sight, so that
+// views at the image edge are not foreshortened beyond detection), any in-plane
+// rotation. Views that cut the image edge are redrawn by the caller.
+Rigid3 field_covering_view(std::mt19937& rng, const CameraModel& camera, const CalibrationOptions& o) {
+  std::uniform_real_distribution<double> uni(0.0, 1.0);
+  const double yaw = (2 * uni(rng) - 1) * kPi;
+  const double tilt = (20.0 + 25.0 * uni(rng)) * kPi / 180, tilt_dir = uni(rng) * 2 * kPi;
+  const Eigen::Vector2d pixel(uni(rng) * camera.width(), uni(rng) * camera.height());
+  const Eigen::Vector3d ray = camera.unproject(pixel).normalized();
+  const Eigen::Matrix3d facing = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), ray).toRotationMatrix();
+  const Eigen::Matrix3d R = facing *
+                            (Eigen::AngleAxisd(tilt, Eigen::Vector3d(std::cos(tilt_dir), std::sin(tilt_dir), 0)) *
+                             Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()))
+                                .toRotationMatrix();
+  const double dist = 18.0 + 10.0 * uni(rng);
+  const Eigen::Vector3d centre_pattern(o.inner_corners_x * o.square_mm / 2, o.inner_corners_y * o.square_mm / 2, 0);
+  return Rigid3::from_rotation_matrix(R, ray * (dist / ray.z()) - R * centre_pattern);
 }
 
 // Multiplicative speckle of mean 1: the magnitude of a complex Gaussian field blurred
@@ -229,7 +255,8 @@ nlohmann::json write_calibration_recordings(const std::filesystem::path& session
   for (int i = 0; i < o.checkerboard_views; ++i) {
     Rigid3 camera_from_pattern;
     do {
-      camera_from_pattern = random_view(rng, 20.0, 28.0, 30.0, 180.0, o);
+      camera_from_pattern = o.checkerboard_cover_field ? field_covering_view(rng, camera, o)
+                                                       : random_view(rng, 20.0, 28.0, 30.0, 180.0, o);
     } while (!all_corners_visible(camera, camera_from_pattern, o));
     write_png(root / "checkerboard" / name6(i),
               render_pattern(camera, rays, tex, camera_from_pattern.inverse(), seed * 1000ull + static_cast<unsigned>(i)));
@@ -237,6 +264,9 @@ nlohmann::json write_calibration_recordings(const std::filesystem::path& session
   }
   // Single wall: the probe over a tank whose flat floor lies wall_depth_mm below the
   // pattern; the camera sees the pattern, the ultrasound the floor as a bright line.
+  // The single-wall poses get their own generator, so that the checkerboard session's
+  // options do not move them.
+  rng.seed(seed * 149u + 3u);
   nlohmann::json wall_poses = nlohmann::json::array();
   std::vector<int> dropout_views, ambiguous_views;
   std::mt19937 realism(seed * 131u + 11u);

@@ -15,6 +15,12 @@ namespace skinmap::sim {
 
 struct CalibrationOptions {
   int checkerboard_views = 20;
+  // The checkerboard session a clinic is told to record: the board moved across the
+  // whole field of view and tilted 20-45 deg in every direction (fronto-parallel views
+  // say nothing about the focal length, and central ones nothing about the distortion
+  // at the edges). false: held near the image centre, tilted 0-30 deg, as a hurried user
+  // would (about 35% coverage; fx then wanders by ~1%).
+  bool checkerboard_cover_field = true;
   int single_wall_views = 40;  // the thesis used about 40
   int inner_corners_x = 9, inner_corners_y = 6;
   double square_mm = 0.5;

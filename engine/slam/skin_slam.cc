@@ -12,6 +12,7 @@
 #include "engine/slam/frame_tracker.h"
 #include "engine/slam/map_descriptor_index.h"
 #include "engine/slam/map_extension.h"
+#include "engine/slam/marker_skin_surface.h"
 #include "engine/slam/pose_refinement.h"
 
 namespace skinmap {
@@ -303,7 +304,7 @@ class SessionSlam {
         near.push_back(map().point(p).position);
       }
     }
-    return fit_marker_skin_plane(near);
+    return fit_skin_at_marker(near, sightings, view_.K);
   }
 
   void apply_marker_scale() {

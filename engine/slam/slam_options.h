@@ -110,7 +110,14 @@ struct SlamOptions {
   // the benches: the local adjustments leave a self-consistent map, and a global one
   // over non-rigid skin traded drift for residual (plane sweep 0.30 -> 0.37 mm/10 mm).
   bool final_bundle_adjustment = true;
-  ScaleMarkerOptions marker;
+  // The marker's edges in linear light at the gamma its edges show: a defocused marker
+  // read in gamma-encoded grey measured ~3% small on the simulator (and the scale 3%
+  // large); the phantom's volume at SLAM poses went from +1.5..+2.4% to -0.6..+0.5%.
+  ScaleMarkerOptions marker = [] {
+    ScaleMarkerOptions o;
+    o.camera_gamma = 0.0;
+    return o;
+  }();
   MarkerFitOptions marker_fit;
   double marker_size_mm = 0.0;  // 0: no marker, arbitrary scale
   int threads = 2;              // feature extraction (bundle adjustment runs on one, to repeat exactly)

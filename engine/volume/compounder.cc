@@ -143,10 +143,10 @@ struct Compounder::Impl {
   // ~2 MB of lines, past the 1 MB L2); a tight loop over the row's updates keeps many
   // misses in flight and prefetches ahead. Updates are applied in the order they were
   // made, so every voxel sums its contributions in the same order as unbuffered.
-  struct CellAdd {  // NN: one run's sum and pixel count
+  struct CellAdd {  // NN: one run's sum and pixel count, made float when applied
     std::int64_t cell;  // float offset of the voxel's value in acc
-    float value;
-    float weight;
+    std::uint32_t sum;
+    std::uint32_t count;
   };
   struct CornerAdds {  // linear: one run's sums for the 8 corners of its cell
     std::int64_t cell;  // float offset of corner 0's value in acc
@@ -208,6 +208,77 @@ struct Compounder::Impl {
     return true;
   }
 
+  // Narrows [first, last] to the pixels whose cell lies in `box`. Cells only grow or
+  // only shrink along a row, so those pixels form one interval, found per axis and
+  // bound by bisection on exact integer cells. False when none is left.
+  static bool clip_to_box(const RowLine& line, const Box& box, int& first, int& last) {
+    // Smallest x in [lo, hi] with pred(x) (false then true along the row), or hi + 1.
+    const auto first_true = [](int lo, int hi, const auto& pred) {
+      ++hi;
+      while (lo < hi) {
+        const int mid = lo + (hi - lo) / 2;
+        if (pred(mid)) hi = mid;
+        else lo = mid + 1;
+      }
+      return lo;
+    };
+    for (int a = 0; a < 3 && first <= last; ++a) {
+      const auto cell = [&](int x) { return run_cell(line.at(a, x)); };
+      if (line.step[a] == 0) {
+        if (cell(first) < box.lo[a] || cell(first) > box.hi[a]) return false;
+        continue;
+      }
+      const int f = first, l = last;
+      if (line.step[a] > 0) {
+        first = first_true(f, l, [&](int x) { return cell(x) >= box.lo[a]; });
+        last = first_true(f, l, [&](int x) { return cell(x) > box.hi[a]; }) - 1;
+      } else {
+        first = first_true(f, l, [&](int x) { return cell(x) <= box.hi[a]; });
+        last = first_true(f, l, [&](int x) { return cell(x) < box.lo[a]; }) - 1;
+      }
+    }
+    return first <= last;
+  }
+
+  // Short runs (fine grids): finding run ends costs more than computing every pixel's
+  // voxel, so runs are found pixel by pixel without branches: each pixel stores the
+  // current run's update and the cursor only advances when the voxel changes. Same
+  // runs, in the same order, as for_each_run.
+  static bool by_pixel(const RowLine& line) {
+    std::int64_t major = 0;
+    for (int a = 0; a < 3; ++a) major = std::max(major, std::abs(line.step[a]));
+    return major * kByPixelRunLength > kRunOne;
+  }
+  static constexpr int kByPixelRunLength = 4;  // pixels per run below which by_pixel wins
+  // Needs room for one update past the row's runs.
+  void nn_mean_by_pixel(const std::uint8_t* row, int first, int last, const RowLine& line, CellAdd*& out) const {
+    const std::int64_t nx = grid.dims[0], nxy = nx * grid.dims[1];
+    std::int64_t q0 = line.at(0, first), q1 = line.at(1, first), q2 = line.at(2, first);
+    const std::int64_t s0 = line.step[0], s1 = line.step[1], s2 = line.step[2];
+    std::int64_t previous = (q2 >> kRunFracBits) * nxy + (q1 >> kRunFracBits) * nx + (q0 >> kRunFracBits);
+    std::uint32_t sum = 0, count = 0;
+    CellAdd* o = out;
+    for (int x = first; x <= last; ++x) {
+      const std::int64_t v = (q2 >> kRunFracBits) * nxy + (q1 >> kRunFracBits) * nx + (q0 >> kRunFracBits);
+      q0 += s0;
+      q1 += s1;
+      q2 += s2;
+      const std::uint32_t change = v != previous;
+      o->cell = 2 * previous;
+      o->sum = sum;
+      o->count = count;
+      o += change;
+      const std::uint32_t keep = change - 1u;  // all ones unless the voxel changed
+      sum = (sum & keep) + row[x];
+      count = (count & keep) + 1u;
+      previous = v;
+    }
+    o->cell = 2 * previous;
+    o->sum = sum;
+    o->count = count;
+    out = o + 1;
+  }
+
   // Nearest neighbour: each run of pixels rounding to one voxel is summed from the
   // row's prefix sums and written once. Sums of uint8 values are exact integers in
   // float below 2^24 (65793 full-scale pixels in one voxel), so grouping pixels into
@@ -220,6 +291,14 @@ struct Compounder::Impl {
     const std::int64_t nxy = nx * grid.dims[1];
     float* a = acc.data();
     if constexpr (C == Compounding::kMean) {
+      if (by_pixel(line)) {
+        int lo = first, hi = last;
+        if (!clip_to_box(line, box, lo, hi)) return;
+        CellAdd* out = scratch_space.adds.data() + scratch_space.adds_pending;
+        nn_mean_by_pixel(row, lo, hi, line, out);
+        scratch_space.adds_pending = static_cast<std::size_t>(out - scratch_space.adds.data());
+        return;
+      }
       const std::size_t n = static_cast<std::size_t>(last - first + 2);
       if (prefix.size() < n) prefix.resize(n);
       std::uint32_t sum = 0;
@@ -234,8 +313,8 @@ struct Compounder::Impl {
       if (cells_inside(line, first, last, box)) {  // most rows: no test per run
         for_each_run(line, first, last, scratch_space.bits, [&](int b, int e, const int* c) {
           out->cell = 2 * (c[2] * nxy + c[1] * nx + c[0]);
-          out->value = static_cast<float>(pre[e - first] - pre[b - first]);
-          out->weight = static_cast<float>(e - b);
+          out->sum = pre[e - first] - pre[b - first];
+          out->count = static_cast<std::uint32_t>(e - b);
           ++out;
         });
         scratch_space.adds_pending = static_cast<std::size_t>(out - scratch_space.adds.data());
@@ -248,8 +327,8 @@ struct Compounder::Impl {
         return;
       if constexpr (C == Compounding::kMean) {
         out->cell = 2 * (c[2] * nxy + c[1] * nx + c[0]);
-        out->value = static_cast<float>(pre[e - first] - pre[b - first]);
-        out->weight = static_cast<float>(e - b);
+        out->sum = pre[e - first] - pre[b - first];
+        out->count = static_cast<std::uint32_t>(e - b);
         ++out;
         return;
       }
@@ -266,19 +345,24 @@ struct Compounder::Impl {
     scratch_space.adds_pending = static_cast<std::size_t>(out - scratch_space.adds.data());
   }
 
-  void flush_adds(Scratch& scratch_space) {
+  // Applies the buffered NN updates but the last `keep`, which move to the front: each
+  // update's line is prefetched kAddsAhead updates before it is written, across row
+  // ends too (flushing whole rows, each row's first lines were fetched cold).
+  static constexpr std::size_t kAddsAhead = 192;
+  void flush_adds(Scratch& scratch_space, std::size_t keep) {
     float* a = acc.data();
-    const CellAdd* u = scratch_space.adds.data();
+    CellAdd* u = scratch_space.adds.data();
     const std::size_t n = scratch_space.adds_pending;
-    // ~5 runs share a line at 0.2 mm: about a dozen lines ahead.
-    constexpr std::size_t kAhead = 64;
-    for (std::size_t i = 0; i < n; ++i) {
-      if (i + kAhead < n) __builtin_prefetch(a + u[i + kAhead].cell, 1, 3);
+    if (n <= keep) return;
+    const std::size_t apply = n - keep;
+    for (std::size_t i = 0; i < apply; ++i) {
+      if (i + kAddsAhead < n) __builtin_prefetch(a + u[i + kAddsAhead].cell, 1, 3);
       float* cell = a + u[i].cell;
-      cell[0] += u[i].value;
-      cell[1] += u[i].weight;
+      cell[0] += static_cast<float>(u[i].sum);
+      cell[1] += static_cast<float>(u[i].count);
     }
-    scratch_space.adds_pending = 0;
+    std::copy(u + apply, u + n, u);
+    scratch_space.adds_pending = keep;
   }
 
   void flush_corners(Scratch& scratch_space) {
@@ -583,9 +667,10 @@ struct Compounder::Impl {
           case Compounding::kLatest: splat(std::integral_constant<Compounding, Compounding::kLatest>{}); break;
         }
       }
-      if (scratch_space.adds_pending != 0) flush_adds(scratch_space);
+      if (scratch_space.adds_pending > 2 * kAddsAhead) flush_adds(scratch_space, kAddsAhead);
       if (scratch_space.corners_pending != 0) flush_corners(scratch_space);
     }
+    flush_adds(scratch_space, 0);
   }
 };
 
@@ -621,7 +706,7 @@ Compounder::Compounder(const VolumeGrid& grid, const ReconstructionOptions& opti
   s.acc.assign(2 * n, 0.0f);
   s.scratch.resize(static_cast<std::size_t>(std::max(1, options.threads)));
   for (Impl::Scratch& t : s.scratch) {
-    t.adds.resize(static_cast<std::size_t>(width));
+    t.adds.resize(static_cast<std::size_t>(width) + 2 * Impl::kAddsAhead);
     t.corner_adds.resize(static_cast<std::size_t>(width));
   }
   s.voxel_from_world = grid.voxel_from_world();

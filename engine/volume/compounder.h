@@ -6,9 +6,14 @@
 // selection and grid, so PLUS configs give comparable volumes. Rows are walked as runs
 // of pixels sharing a voxel cell (row_runs.h, 32.32 fixed-point positions): NN adds a
 // run's prefix-summed pixels in one update, linear gathers a run's 8 corner sums in
-// registers. Exact mean updates are buffered per image row and applied in one
-// prefetching loop, in the order they were made (so each voxel's float sums are
-// unchanged); other modes prefetch accumulator cells a few rows ahead.
+// registers. On fine grids (NN runs under 4 pixels, e.g. 0.2 mm on 0.085 mm pixels)
+// finding run ends costs more than computing each pixel's voxel, so NN mean finds the
+// same runs pixel by pixel without branches, on the row's pixels clipped to the
+// thread's box. Exact mean updates are buffered and applied in a prefetching loop that
+// runs a few hundred updates behind the walk across row ends, in the order they were
+// made (so each voxel's float sums are unchanged); other modes prefetch accumulator
+// cells a few rows ahead. At 0.2 mm the accumulator lines a frame touches (~27k of
+// 64 B on the spine sweep, fresh for every frame) make that loop memory-bound.
 //
 // Accumulators: per voxel a float value channel and a float weight channel (8 bytes),
 // so nothing saturates however many pixels land in a voxel (IGSIO's 16-bit buffer

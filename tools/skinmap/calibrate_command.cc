@@ -4,6 +4,7 @@
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
+#include <map>
 #include <cstdio>
 
 #include <opencv2/imgcodecs.hpp>
@@ -105,13 +106,16 @@ int run_camera(const CameraCalibrateOptions& options, const GlobalOptions& globa
   if (global.json) {
     print_json_line({{"type", "result"}, {"command", "calibrate camera"}, {"out", options.out},
                      {"rms_px", result.rms_px}, {"K", result.K}, {"distortion", result.distortion},
+                     {"distortion_model", result.distortion_model},
                      {"warnings", result.warnings}});
   } else {
     const int found = static_cast<int>(std::count_if(result.views.begin(), result.views.end(),
                                                      [](const CalibrationView& v) { return v.found; }));
-    std::printf("%s: fx %.2f fy %.2f cx %.2f cy %.2f, k1 %.4f k2 %.4f, RMS %.3f px over %d of %zu views, coverage %.0f%%\n",
-                options.out.c_str(), result.K[0], result.K[4], result.K[2], result.K[5], result.distortion[0],
-                result.distortion[1], result.rms_px, found, result.views.size(), 100.0 * result.coverage);
+    std::printf("%s: fx %.2f fy %.2f cx %.2f cy %.2f (sd %.2f %.2f %.2f %.2f), k1 %.4f k2 %.4f k3 %.4f, RMS %.3f px over %d of "
+                "%zu views, coverage %.0f%%\ndistortion model: %s\n",
+                options.out.c_str(), result.K[0], result.K[4], result.K[2], result.K[5], result.K_sd[0], result.K_sd[1],
+                result.K_sd[2], result.K_sd[3], result.distortion[0], result.distortion[1], result.distortion[4],
+                result.rms_px, found, result.views.size(), 100.0 * result.coverage, result.distortion_model.c_str());
     for (const std::string& w : result.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
   }
   return kExitOk;
@@ -292,7 +296,17 @@ CommandRunner add_calibrate_command(CLI::App& app, const GlobalOptions& global) 
   camera->add_option("--out", camera_options->out, "Where to write camera.json")->required();
   camera->add_flag("--fix-aspect-ratio", camera_options->calibration.fix_aspect_ratio, "Constrain fx = fy");
   camera->add_flag("--zero-tangential", camera_options->calibration.zero_tangential, "Constrain p1 = p2 = 0");
-  camera->add_flag("--fix-k3", camera_options->calibration.fix_k3, "Constrain k3 = 0 (few or central views)");
+  const std::map<std::string, DistortionTerm> terms = {
+      {"auto", DistortionTerm::kAuto}, {"fit", DistortionTerm::kFit}, {"fix", DistortionTerm::kFix}};
+  camera->add_option("--k3", camera_options->calibration.k3,
+                     "Radial term k3: auto (fitted only when the views reach the image edges and it is significant), "
+                     "fit, or fix at 0 (default auto)")
+      ->transform(CLI::CheckedTransformer(terms, CLI::ignore_case));
+  camera->add_option("--k2", camera_options->calibration.k2,
+                     "Radial term k2: auto (dropped only with k3 and when not significant), fit, or fix (default auto)")
+      ->transform(CLI::CheckedTransformer(terms, CLI::ignore_case));
+  camera->add_flag_callback("--fix-k3", [camera_options] { camera_options->calibration.k3 = DistortionTerm::kFix; },
+                            "Same as --k3 fix");
   camera->add_option("--min-views", camera_options->calibration.min_views, "Fewest usable views accepted")
       ->capture_default_str();
   auto us_options = std::make_shared<UltrasoundCalibrateOptions>();

@@ -118,6 +118,10 @@ CommandRunner add_reconstruct_command(CLI::App& app, const GlobalOptions& global
       ->capture_default_str();
   cmd->add_flag("!--no-reanchor", options->reconstruction.planar.reanchor,
                 "Use the marker only where tracking starts (the thesis' scheme)");
+  cmd->add_option("--front-end", options->reconstruction.planar.front_end,
+                  "Planar: sift (SIFT every frame, the default) or klt (SIFT keyframes, Lucas-Kanade between)")
+      ->transform(CLI::CheckedTransformer(
+          std::map<std::string, PlanarFrontEnd>{{"sift", PlanarFrontEnd::kSift}, {"klt", PlanarFrontEnd::kKlt}}));
   return [options, &global] { return run_reconstruct(*options, global); };
 }
 

@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+
 #include <opencv2/imgcodecs.hpp>
 
 #include "engine/core/error.h"
@@ -27,7 +30,8 @@ TEST(CameraCalibration, ReproducesOpenCVsReferenceOnItsChessboardViews) {
     names.push_back(name);
   }
   CameraCalibrationOptions options;
-  options.fix_aspect_ratio = true;  // the reference's flags = 2
+  options.fix_aspect_ratio = true;  // the reference's flags = 2, k3 fitted
+  options.k3 = DistortionTerm::kFit;
   const CameraCalibration c = calibrate_camera(images, names, {9, 6, 25.0}, options, Progress::none());
   std::printf("[ measure ] fx %.3f fy %.3f cx %.3f cy %.3f k1 %.4f rms %.4f coverage %.2f\n", c.K[0], c.K[4], c.K[2],
               c.K[5], c.distortion[0], c.rms_px, c.coverage);
@@ -39,6 +43,13 @@ TEST(CameraCalibration, ReproducesOpenCVsReferenceOnItsChessboardViews) {
   EXPECT_LT(c.rms_px, 0.45);
   // Board 1 lies 0.3-0.6 m away: the board poses are metric (25 mm squares).
   EXPECT_GT(c.views[0].camera_from_board.translation.z(), 250.0);
+  // Left to choose, the fit holds k3 (0.14 +- 0.12 here) and says why; fx barely moves.
+  options.k3 = DistortionTerm::kAuto;
+  const CameraCalibration chosen = calibrate_camera(images, names, {9, 6, 25.0}, options, Progress::none());
+  std::printf("[ measure ] auto model: fx %.3f k1 %.4f k2 %.4f; %s\n", chosen.K[0], chosen.distortion[0],
+              chosen.distortion[1], chosen.distortion_model.c_str());
+  EXPECT_NE(chosen.distortion_model.find("k3 held at 0: the fitted"), std::string::npos) << chosen.distortion_model;
+  EXPECT_NEAR(chosen.K[0], c.K[0], 2.0 * c.K_sd[0]);
 }
 
 TEST(CameraCalibration, RecoversTheTrueIntrinsicsOfASimulatedRecording) {
@@ -79,38 +90,70 @@ TEST(CameraCalibration, TooFewBoardsIsAClearError) {
 namespace skinmap {
 namespace {
 
-// Our own simulator's checkerboard recording, against the K it rendered with.
-TEST(CameraCalibration, RecoversTheSimulatorsIntrinsicsAndWarnsAboutCoverage) {
+// Our own simulator's checkerboard recording (only the checkerboard views are used).
+CameraCalibration calibrate_simulated_recording(bool cover_field, DistortionTerm k3, unsigned seed) {
   testing::TempDir dir;
-  sim::SimulationOptions options;
-  options.path.frames = 3;
-  options.path.length_mm = 20.0;
-  options.calibration = true;
-  sim::simulate(options, dir / "s", Progress::none());
+  sim::CalibrationOptions recording;
+  recording.checkerboard_cover_field = cover_field;
+  recording.single_wall_views = 3;
+  sim::write_calibration_recordings(dir.path(), sim::simulated_camera(),
+                                    sim::simulated_camera_from_image(sim::UltrasoundLook{}), recording, seed);
   std::vector<cv::Mat> images;
   std::vector<std::string> names;
-  for (int i = 0; i < 20; ++i) {
+  for (int i = 0; i < recording.checkerboard_views; ++i) {
     char name[16];
     std::snprintf(name, sizeof name, "%06d.png", i);
-    const cv::Mat image = cv::imread((dir / "s/calibration/checkerboard" / name).string(), cv::IMREAD_GRAYSCALE);
-    if (image.empty()) continue;
-    images.push_back(image);
+    images.push_back(cv::imread((dir / "calibration/checkerboard" / name).string(), cv::IMREAD_GRAYSCALE));
     names.push_back(name);
   }
-  ASSERT_GE(images.size(), 10u);
-  const CameraCalibration c = calibrate_camera(images, names, {9, 6, 0.5}, {}, Progress::none());
+  CameraCalibrationOptions options;
+  options.k3 = k3;
+  const CameraCalibration c = calibrate_camera(images, names, {9, 6, 0.5}, options, Progress::none());
+  std::printf("[ measure ] %s recording, seed %u: fx %.2f fy %.2f cx %.2f cy %.2f (sd %.2f %.2f %.2f %.2f) k1 %.4f k2 %.4f "
+              "k3 %.4f rms %.3f coverage %.2f; %s\n",
+              cover_field ? "field-covering" : "central", seed, c.K[0], c.K[4], c.K[2], c.K[5], c.K_sd[0], c.K_sd[1],
+              c.K_sd[2], c.K_sd[3], c.distortion[0], c.distortion[1], c.distortion[4], c.rms_px, c.coverage,
+              c.distortion_model.c_str());
+  return c;
+}
+
+bool warns_about_coverage(const CameraCalibration& c) {
+  return std::any_of(c.warnings.begin(), c.warnings.end(),
+                     [](const std::string& w) { return w.find("cover") != std::string::npos; });
+}
+
+// A session recorded as a clinic is told (board across the field, tilted): the focal
+// length within 0.3% (fx 617), inside 3 of its reported sd, and the simulator's lens
+// (k1 = -0.05 only) found without higher terms.
+TEST(CameraCalibration, AFieldCoveringRecordingGivesTheFocalLengthWithinAThirdOfAPercent) {
   const CameraModel truth = sim::simulated_camera();
-  std::printf("[ measure ] simulator recording: fx %.2f fy %.2f cx %.2f cy %.2f rms %.3f coverage %.2f (true %.0f %.0f %.0f %.0f)\n",
-              c.K[0], c.K[4], c.K[2], c.K[5], c.rms_px, c.coverage, truth.fx(), truth.fy(), truth.cx(), truth.cy());
-  EXPECT_NEAR(c.K[0], truth.fx(), 0.02 * truth.fx());
-  EXPECT_NEAR(c.K[4], truth.fy(), 0.02 * truth.fy());
-  EXPECT_NEAR(c.K[2], truth.cx(), 3.0);
-  EXPECT_NEAR(c.K[5], truth.cy(), 3.0);
-  EXPECT_LT(c.rms_px, 0.3);
-  // A 4.5 x 3 mm board seen from 27 mm never reaches the image corners: say so.
-  bool coverage_warning = false;
-  for (const auto& w : c.warnings) coverage_warning = coverage_warning || w.find("cover") != std::string::npos;
-  EXPECT_TRUE(coverage_warning);
+  for (const unsigned seed : {1u, 2u}) {
+    const CameraCalibration c = calibrate_simulated_recording(true, DistortionTerm::kAuto, seed);
+    EXPECT_NEAR(c.K[0], truth.fx(), 0.003 * truth.fx());
+    EXPECT_NEAR(c.K[4], truth.fy(), 0.003 * truth.fy());
+    EXPECT_LT(std::abs(c.K[0] - truth.fx()), 3.0 * c.K_sd[0]);
+    EXPECT_NEAR(c.K[2], truth.cx(), 3.0);
+    EXPECT_NEAR(c.K[5], truth.cy(), 3.0);
+    EXPECT_NEAR(c.distortion[0], -0.05, 0.005);
+    EXPECT_EQ(c.distortion[4], 0.0);
+    EXPECT_LT(c.rms_px, 0.1);
+    EXPECT_FALSE(warns_about_coverage(c));
+  }
+}
+
+// A hurried recording near the image centre: warned about, and k3, which ~35% coverage
+// cannot separate from the focal length, held at 0 with the reason in the output.
+TEST(CameraCalibration, ACentralRecordingIsWarnedAboutAndHoldsK3AtZero) {
+  const CameraCalibration c = calibrate_simulated_recording(false, DistortionTerm::kAuto, 1);
+  EXPECT_TRUE(warns_about_coverage(c));
+  EXPECT_EQ(c.distortion[4], 0.0);
+  EXPECT_NE(c.distortion_model.find("k3 held at 0: the views cover"), std::string::npos) << c.distortion_model;
+  EXPECT_NEAR(c.K[0], 617.0, 0.01 * 617.0);
+  // Fitting k3 anyway on the same views: the distortion terms' uncertainty explodes.
+  const CameraCalibration forced = calibrate_simulated_recording(false, DistortionTerm::kFit, 1);
+  EXPECT_NE(forced.distortion[4], 0.0);
+  EXPECT_GT(forced.distortion_sd[0], 2.0 * c.distortion_sd[0]);
+  EXPECT_EQ(forced.distortion_model.find("held"), std::string::npos) << forced.distortion_model;
 }
 
 }  // namespace

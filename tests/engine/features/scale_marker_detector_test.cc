@@ -252,6 +252,51 @@ TEST(ScaleMarkerDetector, InkDotsTouchingTheSquareDoNotMoveItsCorners) {
   EXPECT_GE(found->satellites_found, 3);
 }
 
+// A drawn marker with a tattoo blob as dark as the ink merged with one side: a wedge from
+// near one end of the side out to `reach` px beyond the far corner, so that along most
+// of the side the first step from ink to skin is the blob's outline.
+cv::Mat marker_with_blob_on_one_side(const DrawnMarker& marker, double reach) {
+  const double h = marker.side / 2;
+  return marker.render([&](cv::Mat& big, int scale) {
+    std::vector<cv::Point> blob;
+    for (const auto& [u, v] : {std::pair{h - 2.0, -0.7 * h}, std::pair{h + 0.7 * reach, 0.45 * h},
+                               std::pair{h + reach, h}, std::pair{h - 2.0, h}}) {
+      const Eigen::Vector2d p = marker.point(u, v);
+      blob.emplace_back(cvRound(p.x() * scale), cvRound(p.y() * scale));
+    }
+    cv::fillConvexPoly(big, blob, cv::Scalar(30));
+  });
+}
+
+TEST(ScaleMarkerDetector, TattooBlobMergedWithOneSideIsNotTakenForThatSide) {
+  // A line fitted to that side alone follows the blob's outline and puts a corner over
+  // a fifth of the side off (measured 12.8 px of 60 before opposite sides were made
+  // parallel); the straight opposite side gives the direction, and the bent side's
+  // points on the true edge its place.
+  const DrawnMarker marker;
+  const auto found = detect_scale_marker(marker_with_blob_on_one_side(marker, 13.0), ScaleMarkerOptions{});
+  ASSERT_TRUE(found);
+  const double error = marker_corner_distance(marker.corners(), found->corners);
+  std::printf("[ measure ] worst corner error %.3f px (side %.0f px), edge support %.2f\n", error, marker.side,
+              found->edge_support);
+  EXPECT_LT(error, 1.0);
+}
+
+TEST(ScaleMarkerDetector, SideHiddenByATattooBlobIsRefusedRatherThanMisplaced) {
+  // A larger blob leaves the true edge only at the side's end (before: a corner 15.4 px
+  // off, taken as the marker): no corner is better than a wrong one, whose side SLAM
+  // would take as the metric scale.
+  const DrawnMarker marker;
+  const auto found = detect_scale_marker(marker_with_blob_on_one_side(marker, 15.0), ScaleMarkerOptions{});
+  if (found) {
+    const double error = marker_corner_distance(marker.corners(), found->corners);
+    std::printf("[ measure ] worst corner error %.3f px (side %.0f px)\n", error, marker.side);
+    EXPECT_LT(error, 1.0);
+  } else {
+    std::printf("[ measure ] refused\n");
+  }
+}
+
 TEST(ScaleMarkerDetector, GlintsOnTheEdgesDoNotBendTheSides) {
   // Bright gel glints straddling two sides near their corners, and one inside.
   const DrawnMarker marker;

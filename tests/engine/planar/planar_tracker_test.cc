@@ -78,6 +78,43 @@ TEST(PlanarTracker, TracksTheIndependentPlanarSampleWithMetricScale) {
 namespace skinmap {
 namespace {
 
+// The camera-rate front end (SIFT keyframes, Lucas-Kanade between) against SIFT on
+// every frame, on the same independent sample.
+TEST(PlanarTracker, KltFrontEndTracksTheSampleAboutAsWellAsSiftOnEveryFrame) {
+  SKINMAP_REQUIRE_SHARED_DATA(dir, "sessions/plane-natural-linear");
+  SessionBundle bundle = SessionBundle::open(dir, {}, Progress::none());
+  PlanarTrackerOptions options;
+  options.marker_size_mm = bundle.session().marker->size_mm;
+  PoseErrors errors[2];
+  int keyframes[2] = {0, 0};
+  for (const PlanarFrontEnd front_end : {PlanarFrontEnd::kSift, PlanarFrontEnd::kKlt}) {
+    BundleCameraFrames frames(bundle);
+    options.front_end = front_end;
+    const PlanarTrackingResult result = track_planar(frames, camera_model(bundle.session()), options, Progress::none());
+    const int k = front_end == PlanarFrontEnd::kKlt ? 1 : 0;
+    errors[k] = relative_image_pose_errors(result, *bundle.ground_truth(), camera_from_image(bundle.session()));
+    keyframes[k] = result.keyframes;
+    EXPECT_EQ(errors[k].tracked, static_cast<int>(result.frames.size())) << to_string(front_end);
+  }
+  std::printf("[ measure ] planar sample: sift mean %.3f max %.3f mm (%d SIFT frames); klt mean %.3f max %.3f mm "
+              "(%d SIFT frames)\n",
+              errors[0].mean_mm, errors[0].max_mm, keyframes[0], errors[1].mean_mm, errors[1].max_mm, keyframes[1]);
+  EXPECT_LT(keyframes[1] * 3, keyframes[0]);
+  EXPECT_LT(errors[1].mean_mm, errors[0].mean_mm + 0.1);
+  EXPECT_LT(errors[1].max_mm, 0.5);
+  EXPECT_LT(errors[1].max_deg, 1.0);
+}
+
+TEST(PlanarTracker, FrontEndNamesRoundTrip) {
+  for (const PlanarFrontEnd f : {PlanarFrontEnd::kSift, PlanarFrontEnd::kKlt}) {
+    EXPECT_EQ(planar_front_end_from_string(to_string(f)), f);
+  }
+  EXPECT_FALSE(planar_front_end_from_string("orb"));
+  PlanarTrackerOptions options;
+  options.tracking.keyframe_interval = 0;
+  EXPECT_NE(options.check().find("tracking.keyframe_interval"), std::string::npos);
+}
+
 TEST(PlanarTracker, ThesisSchemeWithoutReanchoringAlsoTracks) {
   SKINMAP_REQUIRE_SHARED_DATA(dir, "sessions/plane-natural-linear");
   SessionBundle bundle = SessionBundle::open(dir, {}, Progress::none());

@@ -1,4 +1,5 @@
 #include "engine/slam/marker_scale.h"
+#include "engine/slam/marker_skin_surface.h"
 
 #include <random>
 
@@ -107,6 +108,41 @@ TEST(MarkerScale, SkinPlaneTrimsAGhostLayerAndRefusesPointsOnALine) {
   for (int i = 0; i < 30; ++i) line.emplace_back(0.1 * i, 0.0, 27.5);
   EXPECT_FALSE(fit_marker_skin_plane(line));
   EXPECT_FALSE(fit_marker_skin_plane(std::vector<Eigen::Vector3d>(points.begin(), points.begin() + 8)));
+}
+
+TEST(MarkerScale, OnALimbTheSkinIsTakenWhereTheMarkerLiesNotAsThePlaneAroundIt) {
+  // A 40 mm limb bulging towards the camera, its crest under the marker, with the map's
+  // points within 9 mm of the marker (three sides) and a 15% ghost layer of gel.
+  const double radius = 40.0;
+  const Eigen::Vector3d centre(2.0, 1.0, 27.5);  // where sightings() puts the marker
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> x(-9.0, 9.0);
+  std::normal_distribution<double> depth_noise(0.0, 0.02);
+  std::vector<Eigen::Vector3d> points;
+  while (points.size() < 300) {
+    const double dx = x(rng), dy = x(rng);
+    if (std::hypot(dx, dy) > 9.0) continue;
+    const double sag = radius - std::sqrt(radius * radius - dx * dx);  // the limb's axis along y
+    const bool ghost = points.size() % 7 == 0;
+    points.emplace_back(centre.x() + dx, centre.y() + dy, centre.z() + sag + (ghost ? 4.5 : depth_noise(rng)));
+  }
+  const auto plane = fit_marker_skin_plane(points);
+  const auto skin = fit_skin_at_marker(points, sightings(1.0, 0.2, 8, 12), testing::rig_K());
+  ASSERT_TRUE(plane);
+  ASSERT_TRUE(skin);
+  const auto depth_at_marker = [&](const MarkerSkinPlane& p) {
+    return p.point.z() - (p.normal.x() * (centre.x() - p.point.x()) + p.normal.y() * (centre.y() - p.point.y())) / p.normal.z();
+  };
+  EXPECT_GT(depth_at_marker(*plane) - 27.5, 0.2);         // the plane passes ~0.3 mm behind the crest
+  EXPECT_NEAR(depth_at_marker(*skin), 27.5, 0.03);        // the tangent touches it
+  EXPECT_GT(std::abs(skin->normal.z()), std::cos(0.01));  // and is level there
+  EXPECT_LT(skin->offset_sigma, 0.01);
+
+  // Points that leave the curvature free (one thin band) fall back to the plane.
+  std::vector<Eigen::Vector3d> band;
+  for (int i = 0; i < 60; ++i) band.emplace_back(centre.x() + 0.2 * (i % 30) - 3.0, centre.y() + 0.05 * (i / 30), 27.5);
+  const auto flat = fit_skin_at_marker(band, sightings(1.0, 0.2, 8, 12), testing::rig_K());
+  if (flat) EXPECT_NEAR(depth_at_marker(*flat), 27.5, 0.01);
 }
 
 TEST(MarkerScale, SaysWhyItRefuses) {

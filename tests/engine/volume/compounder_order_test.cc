@@ -1,8 +1,9 @@
-// The Compounder buffers exact-mean splats per image row and applies them afterwards;
-// these tests check that this changes no bit against splatting straight into the
-// accumulators in frame, row, run order (the unbuffered compounder's order), on an
-// oblique sweep that leaves the grid on several faces (so edge runs and clipped
-// pixels are exercised) on 1, 2 and 3 threads.
+// The Compounder buffers exact-mean splats and applies them behind the walk; with runs
+// this short (0.11 mm pixels on a 0.25 mm grid) NN also finds its runs pixel by pixel
+// on rows clipped to each thread's box. These tests check that this changes no bit
+// against splatting straight into the accumulators in frame, row, run order (the
+// unbuffered compounder's order), on an oblique sweep that leaves the grid on several
+// faces (so edge runs and clipped pixels are exercised) on 1, 2 and 3 threads.
 #include <gtest/gtest.h>
 
 #include <cstdint>

@@ -1,0 +1,268 @@
+#include "engine/features/feature_track_front_end.h"
+
+#include <algorithm>
+#include <chrono>
+#include <unordered_map>
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
+
+#include "engine/core/error.h"
+
+namespace skinmap {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+// The coarse grid cell of a point, row-major.
+std::size_t grid_cell(const cv::Point2f& p, cv::Size image, int cells_x, int cells_y) {
+  const int cx = std::clamp(static_cast<int>(p.x * cells_x / image.width), 0, cells_x - 1);
+  const int cy = std::clamp(static_cast<int>(p.y * cells_y / image.height), 0, cells_y - 1);
+  return static_cast<std::size_t>(cy * cells_x + cx);
+}
+
+std::vector<char> occupied_cells(const std::vector<cv::KeyPoint>& points, cv::Size image, int cells_x, int cells_y) {
+  std::vector<char> occupied(static_cast<std::size_t>(cells_x * cells_y), 0);
+  for (const cv::KeyPoint& k : points) occupied[grid_cell(k.pt, image, cells_x, cells_y)] = 1;
+  return occupied;
+}
+
+// Fraction of the grid cells that hold at least one point.
+double grid_coverage(const std::vector<cv::KeyPoint>& points, cv::Size image, int cells_x, int cells_y) {
+  const std::vector<char> occupied = occupied_cells(points, image, cells_x, cells_y);
+  return static_cast<double>(std::count(occupied.begin(), occupied.end(), 1)) / static_cast<double>(occupied.size());
+}
+
+// Cells of side `radius`: a point is free when no occupied point lies within `radius`.
+class Occupancy {
+ public:
+  Occupancy(cv::Size image, double radius)
+      : radius_(radius),
+        cell_(std::max(1.0, radius)),
+        cols_(static_cast<int>(image.width / cell_) + 1),
+        rows_(static_cast<int>(image.height / cell_) + 1),
+        cells_(static_cast<std::size_t>(cols_ * rows_)) {}
+
+  bool free(const cv::Point2f& p) const {
+    const int cx = cell_x(p), cy = cell_y(p);
+    for (int y = std::max(0, cy - 1); y <= std::min(rows_ - 1, cy + 1); ++y) {
+      for (int x = std::max(0, cx - 1); x <= std::min(cols_ - 1, cx + 1); ++x) {
+        for (const cv::Point2f& q : cells_[static_cast<std::size_t>(y * cols_ + x)]) {
+          if (cv::norm(p - q) < radius_) return false;
+        }
+      }
+    }
+    return true;
+  }
+  void add(const cv::Point2f& p) { cells_[static_cast<std::size_t>(cell_y(p) * cols_ + cell_x(p))].push_back(p); }
+
+ private:
+  int cell_x(const cv::Point2f& p) const { return std::clamp(static_cast<int>(p.x / cell_), 0, cols_ - 1); }
+  int cell_y(const cv::Point2f& p) const { return std::clamp(static_cast<int>(p.y / cell_), 0, rows_ - 1); }
+
+  double radius_, cell_;
+  int cols_, rows_;
+  std::vector<std::vector<cv::Point2f>> cells_;
+};
+
+// The image minus its box-filtered self, offset to mid-grey: the illumination falloff
+// moves with the camera, not the skin, and breaks the flow's constant-brightness model;
+// SIFT's difference of Gaussians ignores it already.
+cv::Mat flow_image(const cv::Mat& grey, int highpass_px) {
+  if (highpass_px == 0) return grey;
+  cv::Mat low, high;
+  cv::blur(grey, low, cv::Size(highpass_px, highpass_px));
+  cv::addWeighted(grey, 1.0, low, -1.0, 128.0, high);
+  return high;
+}
+
+bool inside(const cv::Point2f& p, cv::Size image, int border) {
+  return p.x >= border && p.y >= border && p.x <= image.width - 1 - border && p.y <= image.height - 1 - border;
+}
+
+}  // namespace
+
+std::string FeatureTrackOptions::check() const {
+  if (window_px < 5 || window_px > 101 || window_px % 2 == 0) return "window_px must be odd and in [5, 101]";
+  if (pyramid_levels < 0 || pyramid_levels > 8) return "pyramid_levels must be in [0, 8]";
+  if (max_iterations < 1) return "max_iterations must be at least 1";
+  if (!(epsilon_px > 0.0)) return "epsilon_px must be positive";
+  if (flow_highpass_px != 0 && (flow_highpass_px < 3 || flow_highpass_px % 2 == 0))
+    return "flow_highpass_px must be 0 (off) or odd and at least 3";
+  if (!(max_forward_backward_px > 0.0)) return "max_forward_backward_px must be positive";
+  if (keyframe_interval < 1) return "keyframe_interval must be at least 1";
+  if (!(min_track_fraction >= 0.0 && min_track_fraction <= 1.0)) return "min_track_fraction must be in [0, 1]";
+  if (min_tracks < 4) return "min_tracks must be at least 4";
+  if (coverage_grid_x < 1 || coverage_grid_y < 1) return "coverage_grid_x and coverage_grid_y must be positive";
+  if (!(min_coverage >= 0.0 && min_coverage <= 1.0)) return "min_coverage must be in [0, 1]";
+  if (!(min_track_distance_px >= 0.0)) return "min_track_distance_px must be 0 or positive";
+  if (max_tracks < 0) return "max_tracks must be 0 (no limit) or positive";
+  if (max_tracks > 0 && max_tracks < min_tracks) return "max_tracks must be 0 or at least min_tracks";
+  if (std::string bad = relink.check(); !bad.empty()) return "relink." + bad;
+  return {};
+}
+
+FeatureTrackFrontEnd::FeatureTrackFrontEnd(FeatureOptions features, FeatureTrackOptions tracking, CameraModel camera)
+    : extractor_(std::move(features), std::move(camera)), tracking_(std::move(tracking)) {
+  if (const std::string bad = tracking_.check(); !bad.empty()) {
+    throw Error(ErrorKind::kInvalidArgument, "configure feature tracking", "FeatureTrackOptions", bad);
+  }
+}
+
+void FeatureTrackFrontEnd::reset() {
+  previous_pyramid_.clear();
+  previous_ = TrackedFeatures{};
+  has_previous_ = false;
+  frames_since_keyframe_ = 0;
+  keyframe_tracks_ = 0;
+  keyframe_coverage_ = 0.0;
+}
+
+TrackedFeatures FeatureTrackFrontEnd::next(const cv::Mat& frame) {
+  const CameraModel& camera = extractor_.camera();
+  if (frame.cols != camera.width() || frame.rows != camera.height()) {
+    throw Error(ErrorKind::kInvalidArgument, "track features", "frame",
+                "the frame is " + std::to_string(frame.cols) + "x" + std::to_string(frame.rows) +
+                    " but the camera model is " + std::to_string(camera.width()) + "x" + std::to_string(camera.height()));
+  }
+  TrackedFeatures out;
+  auto start = Clock::now();
+  const cv::Mat grey = to_grey(frame, extractor_.options().grey);
+  out.grey_ms = ms_since(start);
+  start = Clock::now();
+  const cv::Mat prepared = enhance_contrast(grey, extractor_.options().clahe);
+  out.clahe_ms = ms_since(start);
+
+  start = Clock::now();
+  const cv::Size win(tracking_.window_px, tracking_.window_px);
+  std::vector<cv::Mat> pyramid;
+  cv::buildOpticalFlowPyramid(flow_image(tracking_.flow_on_clahe ? prepared : grey, tracking_.flow_highpass_px), pyramid,
+                              win, tracking_.pyramid_levels);
+  const int border = extractor_.options().border_px;
+  if (has_previous_ && previous_.features.size() > 0) {
+    std::vector<cv::Point2f> from, to, back;
+    for (const cv::KeyPoint& k : previous_.features.keypoints) from.push_back(k.pt);
+    std::vector<unsigned char> forward_ok, backward_ok;
+    std::vector<float> error;
+    const cv::TermCriteria stop(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, tracking_.max_iterations,
+                                tracking_.epsilon_px);
+    cv::calcOpticalFlowPyrLK(previous_pyramid_, pyramid, from, to, forward_ok, error, win, tracking_.pyramid_levels,
+                             stop);
+    back = from;  // the start is the best guess of the way back
+    cv::calcOpticalFlowPyrLK(pyramid, previous_pyramid_, to, back, backward_ok, error, win, tracking_.pyramid_levels,
+                             stop, cv::OPTFLOW_USE_INITIAL_FLOW);
+    const FrameFeatures& before = previous_.features;
+    std::vector<int> kept;
+    for (std::size_t i = 0; i < from.size(); ++i) {
+      if (!forward_ok[i] || !backward_ok[i] || !inside(to[i], prepared.size(), border)) continue;
+      if (cv::norm(back[i] - from[i]) > tracking_.max_forward_backward_px) continue;
+      cv::KeyPoint k = before.keypoints[i];
+      k.pt = to[i];
+      out.features.keypoints.push_back(k);
+      out.track_ids.push_back(previous_.track_ids[i]);
+      kept.push_back(static_cast<int>(i));
+    }
+    out.features.descriptors.create(static_cast<int>(kept.size()), before.descriptors.cols, before.descriptors.type());
+    for (std::size_t r = 0; r < kept.size(); ++r) before.descriptors.row(kept[r]).copyTo(out.features.descriptors.row(static_cast<int>(r)));
+    out.carried = static_cast<int>(kept.size());
+  }
+  out.flow_ms = ms_since(start);
+
+  ++frames_since_keyframe_;
+  const int survivors = out.carried;
+  const bool lost = survivors < tracking_.min_tracks;
+  const bool need_keyframe =
+      !has_previous_ || lost || frames_since_keyframe_ >= tracking_.keyframe_interval ||
+      survivors < tracking_.min_track_fraction * keyframe_tracks_ ||
+      grid_coverage(out.features.keypoints, prepared.size(), tracking_.coverage_grid_x, tracking_.coverage_grid_y) <
+          tracking_.min_coverage * keyframe_coverage_;
+  if (need_keyframe) add_keyframe_points(prepared, has_previous_ && lost, out);
+
+  start = Clock::now();
+  std::vector<Eigen::Vector2d> pixels;
+  pixels.reserve(out.features.size());
+  for (const cv::KeyPoint& k : out.features.keypoints) pixels.emplace_back(k.pt.x, k.pt.y);
+  out.features.undistorted = extractor_.camera().undistort_pixels(pixels);
+  out.association_ms += ms_since(start);
+
+  previous_pyramid_ = std::move(pyramid);
+  previous_ = out;
+  has_previous_ = true;
+  return out;
+}
+
+void FeatureTrackFrontEnd::add_keyframe_points(const cv::Mat& prepared, bool relink, TrackedFeatures& out) {
+  out.keyframe = true;
+  frames_since_keyframe_ = 0;
+  auto start = Clock::now();
+  const FrameFeatures sift = extractor_.extract_prepared(prepared);
+  out.sift_ms = ms_since(start);
+
+  start = Clock::now();
+  const std::size_t n = sift.size();
+  std::vector<std::int64_t> ids(n, -1);
+  if (relink && previous_.features.size() > 1 && n > 0) {
+    // Ids of tracks the flow still has must not be given twice.
+    std::unordered_map<std::int64_t, char> carried;
+    for (const std::int64_t id : out.track_ids) carried[id] = 1;
+    for (const cv::DMatch& m : match_descriptors(sift.descriptors, previous_.features.descriptors, tracking_.relink)) {
+      const std::int64_t id = previous_.track_ids[static_cast<std::size_t>(m.trainIdx)];
+      if (carried.emplace(id, 1).second) ids[static_cast<std::size_t>(m.queryIdx)] = id;
+    }
+  }
+  Occupancy occupied(prepared.size(), tracking_.min_track_distance_px);
+  for (const cv::KeyPoint& k : out.features.keypoints) occupied.add(k.pt);
+  std::vector<int> added;
+  const std::size_t limit = tracking_.max_tracks > 0 ? static_cast<std::size_t>(tracking_.max_tracks) : SIZE_MAX;
+  // Re-linked points first (they continue tracks), then new ones where no track is
+  // (the skin that came into view), then the rest; each strongest first (the
+  // extractor's order).
+  const cv::Size size = prepared.size();
+  const int gx = tracking_.coverage_grid_x, gy = tracking_.coverage_grid_y;
+  const std::vector<char> covered = occupied_cells(out.features.keypoints, size, gx, gy);
+  for (const int pass : {0, 1, 2}) {
+    for (std::size_t i = 0; i < n && out.track_ids.size() + added.size() < limit; ++i) {
+      const bool in_empty_cell = !covered[grid_cell(sift.keypoints[i].pt, size, gx, gy)];
+      const int wanted = ids[i] >= 0 ? 0 : in_empty_cell ? 1 : 2;
+      if (wanted != pass || !occupied.free(sift.keypoints[i].pt)) continue;
+      occupied.add(sift.keypoints[i].pt);
+      added.push_back(static_cast<int>(i));
+    }
+  }
+  cv::Mat descriptors(static_cast<int>(out.track_ids.size() + added.size()), sift.descriptors.cols, sift.descriptors.type());
+  if (!out.features.descriptors.empty()) out.features.descriptors.copyTo(descriptors.rowRange(0, out.features.descriptors.rows));
+  int row = out.features.descriptors.rows;
+  for (const int i : added) {
+    const std::size_t s = static_cast<std::size_t>(i);
+    out.features.keypoints.push_back(sift.keypoints[s]);
+    sift.descriptors.row(i).copyTo(descriptors.row(row++));
+    if (ids[s] >= 0) {
+      out.track_ids.push_back(ids[s]);
+      ++out.relinked;
+    } else {
+      out.track_ids.push_back(next_id_++);
+      ++out.born;
+    }
+  }
+  out.features.descriptors = descriptors;
+  keyframe_tracks_ = static_cast<int>(out.track_ids.size());
+  keyframe_coverage_ = grid_coverage(out.features.keypoints, size, gx, gy);
+  out.association_ms = ms_since(start);
+}
+
+std::vector<cv::DMatch> match_track_ids(const std::vector<std::int64_t>& from, const std::vector<std::int64_t>& to) {
+  std::unordered_map<std::int64_t, int> index;
+  index.reserve(to.size());
+  for (std::size_t j = 0; j < to.size(); ++j) index.emplace(to[j], static_cast<int>(j));
+  std::vector<cv::DMatch> matches;
+  for (std::size_t i = 0; i < from.size(); ++i) {
+    if (const auto it = index.find(from[i]); it != index.end()) matches.emplace_back(static_cast<int>(i), it->second, 0.0f);
+  }
+  return matches;
+}
+
+}  // namespace skinmap

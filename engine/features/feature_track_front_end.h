@@ -1,0 +1,117 @@
+// A camera-rate feature front end: SIFT on keyframes only, pyramidal Lucas-Kanade
+// between them (issue 4, "Speed").
+//
+// Full SIFT on a 640x480 frame costs several times the 33 ms a frame has at 30 fps;
+// tracking the keyframe's points with optical flow on the CLAHE image costs a few ms
+// and localises them at least as well between consecutive frames. Each track keeps the
+// SIFT descriptor and keypoint of the keyframe where it was born and a track id, so a
+// consumer gets correspondences to the previous frame (or any earlier frame) by id and
+// can still match descriptors when tracks were lost. A forward-backward check drops
+// points that flow does not follow both ways (occlusion, glare, leaving the view).
+// A new keyframe is taken every `keyframe_interval` frames, or sooner when the tracks
+// thin out or stop covering the image; its SIFT points start new tracks where none
+// survive. When tracking is lost (a jump), the keyframe's descriptors are matched to
+// the previous frame's tracks so the ids carry on.
+//
+// Not thread-safe: one front end follows one frame sequence.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "engine/camera/camera_model.h"
+#include "engine/features/descriptor_matching.h"
+#include "engine/features/feature_extractor.h"
+#include "engine/features/frame_features.h"
+
+namespace skinmap {
+
+struct FeatureTrackOptions {
+  // Lucas-Kanade window (odd, pixels) and pyramid levels above full resolution.
+  int window_px = 21;
+  int pyramid_levels = 3;
+  int max_iterations = 30;
+  double epsilon_px = 0.01;
+  // Flow on the CLAHE image (what SIFT sees) or on the grey image before CLAHE, whose
+  // tile-wise contrast mapping changes as the skin moves under the camera.
+  bool flow_on_clahe = true;
+  // Flow on the image minus its mean over this box (odd, pixels; 0: off), which
+  // removes the camera-fixed illumination falloff. On the planar sample and simulated
+  // skin, no high-pass cost several times the full-SIFT front end's accuracy.
+  int flow_highpass_px = 25;
+  // A point tracked forwards then backwards must land this close to where it started.
+  double max_forward_backward_px = 0.5;
+  // SIFT at least every N frames (1: every frame, the SIFT front end with ids).
+  int keyframe_interval = 10;
+  // A keyframe as soon as fewer tracks survive than this fraction of the last
+  // keyframe's, or than min_tracks, or they cover less than min_coverage of the cells
+  // the last keyframe covered in a coverage_grid_x x coverage_grid_y grid (the view
+  // has moved on to skin without tracks).
+  double min_track_fraction = 0.6;
+  int min_tracks = 80;
+  int coverage_grid_x = 8;
+  int coverage_grid_y = 6;
+  double min_coverage = 0.8;
+  // A keyframe's SIFT point starts a new track only this far from every other track
+  // (SIFT gives several orientations at one place; one track is enough).
+  double min_track_distance_px = 4.0;
+  // Most tracks kept (0: no limit); bounds the flow's cost on very textured skin.
+  int max_tracks = 800;
+  // Descriptor matching that re-links a keyframe to the previous frame's tracks when
+  // fewer than min_tracks survived the flow.
+  MatchOptions relink;
+
+  std::string check() const;
+};
+
+struct TrackedFeatures {
+  // Points at their tracked positions; each keypoint's size, angle and response and
+  // each descriptor row are those SIFT gave where the track was born.
+  FrameFeatures features;
+  std::vector<std::int64_t> track_ids;  // one per keypoint, unique within a sequence
+  bool keyframe = false;
+  int carried = 0;   // tracks the flow followed from the previous frame
+  int relinked = 0;  // tracks the flow lost that descriptor matching recovered
+  int born = 0;      // new tracks from this keyframe's SIFT
+  // Stage times of this frame, milliseconds.
+  double grey_ms = 0.0, clahe_ms = 0.0, flow_ms = 0.0, sift_ms = 0.0, association_ms = 0.0;
+  double total_ms() const { return grey_ms + clahe_ms + flow_ms + sift_ms + association_ms; }
+};
+
+class FeatureTrackFrontEnd {
+ public:
+  // `features` sets grey conversion, CLAHE, and the keyframes' SIFT (its image_scale
+  // too: flow refines the positions at full resolution). Throws Error(kInvalidArgument)
+  // naming the bad option.
+  FeatureTrackFrontEnd(FeatureOptions features, FeatureTrackOptions tracking, CameraModel camera);
+
+  const FeatureTrackOptions& options() const { return tracking_; }
+
+  // The next frame of the sequence (colour or grey, the camera's size).
+  TrackedFeatures next(const cv::Mat& frame);
+  // Forget the sequence: the next frame is a keyframe with new ids.
+  void reset();
+
+ private:
+  // Adds the keyframe's SIFT points to the tracks the flow carried.
+  void add_keyframe_points(const cv::Mat& prepared, bool relink, TrackedFeatures& out);
+
+  FeatureExtractor extractor_;
+  FeatureTrackOptions tracking_;
+  std::vector<cv::Mat> previous_pyramid_;
+  TrackedFeatures previous_;
+  bool has_previous_ = false;
+  int frames_since_keyframe_ = 0;
+  int keyframe_tracks_ = 0;
+  double keyframe_coverage_ = 0.0;
+  std::int64_t next_id_ = 0;
+};
+
+// Correspondences between two frames of one sequence: pairs of indices (queryIdx in
+// `from`, trainIdx in `to`) of the same track, sorted by queryIdx.
+std::vector<cv::DMatch> match_track_ids(const std::vector<std::int64_t>& from, const std::vector<std::int64_t>& to);
+
+}  // namespace skinmap

@@ -1,0 +1,236 @@
+#include "engine/features/feature_track_front_end.h"
+
+#include <gtest/gtest.h>
+
+#include <map>
+
+#include <opencv2/imgproc.hpp>
+
+#include "engine/core/error.h"
+
+namespace skinmap {
+namespace {
+
+// A skin-like texture larger than the view, so the camera can move over it.
+cv::Mat texture(int seed) {
+  cv::Mat noise(1000, 1400, CV_32F);
+  cv::RNG(seed).fill(noise, cv::RNG::NORMAL, 0, 1);
+  cv::GaussianBlur(noise, noise, {0, 0}, 3);
+  cv::Mat grey;
+  noise.convertTo(grey, CV_8U, 300, 128);
+  return grey;
+}
+
+// The view when texture point b appears at pixel M * b.
+cv::Mat view(const cv::Mat& base, const cv::Matx23d& M) {
+  cv::Mat frame, bgr;
+  cv::warpAffine(base, frame, M, cv::Size(640, 480), cv::INTER_CUBIC, cv::BORDER_REFLECT);
+  cv::cvtColor(frame, bgr, cv::COLOR_GRAY2BGR);
+  return bgr;
+}
+
+// Translation by (tx, ty) after a rotation by `deg` about the image centre.
+cv::Matx23d motion(double tx, double ty, double deg) {
+  const cv::Mat R = cv::getRotationMatrix2D(cv::Point2f(320, 240), deg, 1.0);
+  cv::Matx23d M(R);
+  M(0, 2) += tx - 300;  // the view starts inside the texture
+  M(1, 2) += ty - 250;
+  return M;
+}
+
+cv::Point2d apply(const cv::Matx23d& M, const cv::Point2d& p) {
+  return {M(0, 0) * p.x + M(0, 1) * p.y + M(0, 2), M(1, 0) * p.x + M(1, 1) * p.y + M(1, 2)};
+}
+
+cv::Matx23d invert(const cv::Matx23d& M) {
+  cv::Matx23d inverse;
+  cv::invertAffineTransform(M, inverse);
+  return inverse;
+}
+
+CameraModel camera() { return CameraModel::from_k({617, 0, 320, 0, 617, 240, 0, 0, 1}, {0, 0, 0, 0, 0}, 640, 480); }
+
+// Distance of every track of `later` from where the true motion takes its position in
+// `first` (tracks of `later` not in `first` are skipped).
+std::vector<double> track_errors(const TrackedFeatures& first, const cv::Matx23d& M_first, const TrackedFeatures& later,
+                                 const cv::Matx23d& M_later) {
+  std::map<std::int64_t, cv::Point2d> start;
+  for (std::size_t i = 0; i < first.track_ids.size(); ++i) start[first.track_ids[i]] = first.features.keypoints[i].pt;
+  const cv::Matx23d texture_from_first = invert(M_first);
+  std::vector<double> errors;
+  for (std::size_t i = 0; i < later.track_ids.size(); ++i) {
+    const auto it = start.find(later.track_ids[i]);
+    if (it == start.end()) continue;
+    const cv::Point2d truth = apply(M_later, apply(texture_from_first, it->second));
+    errors.push_back(cv::norm(truth - cv::Point2d(later.features.keypoints[i].pt)));
+  }
+  return errors;
+}
+
+TEST(FeatureTrackFrontEnd, TracksFollowAKnownMotionToSubPixelAccuracy) {
+  const cv::Mat base = texture(1);
+  FeatureTrackFrontEnd front_end(FeatureOptions{}, FeatureTrackOptions{}, camera());
+  const cv::Matx23d M0 = motion(0, 0, 0);
+  const TrackedFeatures first = front_end.next(view(base, M0));
+  ASSERT_TRUE(first.keyframe);
+  ASSERT_GT(first.track_ids.size(), 300u);
+  TrackedFeatures last;
+  cv::Matx23d M;
+  // 5.3 px and 0.4 degrees a frame: a sweep at 5 mm/s seen at 30 fps.
+  for (int k = 1; k <= 5; ++k) {
+    M = motion(5.3 * k, -2.1 * k, 0.4 * k);
+    last = front_end.next(view(base, M));
+    EXPECT_FALSE(last.keyframe) << "frame " << k;
+    EXPECT_EQ(last.features.descriptors.rows, static_cast<int>(last.track_ids.size()));
+    EXPECT_EQ(last.features.undistorted.size(), last.track_ids.size());
+  }
+  const std::vector<double> errors = track_errors(first, M0, last, M);
+  ASSERT_GT(errors.size(), first.track_ids.size() * 8 / 10);
+  double sum = 0.0, worst = 0.0;
+  for (double e : errors) {
+    sum += e;
+    worst = std::max(worst, e);
+  }
+  std::printf("[ measure ] %zu of %zu tracks after 5 frames; error mean %.3f px, worst %.3f px\n", errors.size(),
+              first.track_ids.size(), sum / errors.size(), worst);
+  EXPECT_LT(sum / errors.size(), 0.15);
+  EXPECT_LT(worst, 1.0);
+}
+
+// A patch of other skin slides over the view (a hair, a fold): the flow of the points
+// it hides converges somewhere, and only the way back shows that it is wrong.
+TEST(FeatureTrackFrontEnd, ForwardBackwardCheckDropsOccludedPoints) {
+  const cv::Mat base = texture(2), other = texture(3);
+  const cv::Rect occluder(250, 150, 160, 160);
+  const cv::Matx23d M0 = motion(0, 0, 0), M1 = motion(4.0, 3.0, 0.0);
+  cv::Mat occluded = view(base, M1);
+  view(other, M1)(occluder).copyTo(occluded(occluder));
+  std::size_t wrong_with_check = 0, wrong_without_check = 0, kept_with_check = 0;
+  for (const bool check : {true, false}) {
+    FeatureTrackOptions options;
+    if (!check) options.max_forward_backward_px = 1e6;
+    FeatureTrackFrontEnd front_end(FeatureOptions{}, options, camera());
+    const TrackedFeatures first = front_end.next(view(base, M0));
+    const TrackedFeatures second = front_end.next(occluded);
+    std::size_t wrong = 0;
+    for (const double e : track_errors(first, M0, second, M1)) wrong += e > 1.0 ? 1 : 0;
+    (check ? wrong_with_check : wrong_without_check) = wrong;
+    if (check) kept_with_check = static_cast<std::size_t>(second.carried);
+  }
+  std::printf("[ measure ] tracks more than 1 px off: %zu with the check (%zu kept), %zu without\n", wrong_with_check,
+              kept_with_check, wrong_without_check);
+  EXPECT_GT(wrong_without_check, 30u);
+  EXPECT_LT(wrong_with_check * 5, wrong_without_check);
+  EXPECT_GT(kept_with_check, 300u);
+}
+
+TEST(FeatureTrackFrontEnd, GlareDropsThePointsItCovers) {
+  const cv::Mat base = texture(4);
+  const cv::Matx23d M0 = motion(0, 0, 0), M1 = motion(3.0, -2.0, 0.0);
+  cv::Mat glare = view(base, M1);
+  const cv::Point centre(400, 260);
+  const int radius = 60;
+  cv::circle(glare, centre, radius, cv::Scalar(255, 255, 255), cv::FILLED);
+  FeatureTrackFrontEnd front_end(FeatureOptions{}, FeatureTrackOptions{}, camera());
+  const TrackedFeatures first = front_end.next(view(base, M0));
+  const TrackedFeatures second = front_end.next(glare);
+  int under_glare_before = 0;
+  for (const auto& k : first.features.keypoints) {
+    under_glare_before += cv::norm(apply(M1, apply(invert(M0), k.pt)) - cv::Point2d(centre)) < radius - 3 ? 1 : 0;
+  }
+  ASSERT_GT(under_glare_before, 10);
+  for (std::size_t i = 0; i < static_cast<std::size_t>(second.carried); ++i) {
+    EXPECT_GE(cv::norm(cv::Point2d(second.features.keypoints[i].pt) - cv::Point2d(centre)), radius - 3.0);
+  }
+  // Points on the rim, half covered, may still be followed both ways, a little off.
+  const std::vector<double> errors = track_errors(first, M0, second, M1);
+  std::size_t off = 0;
+  for (const double e : errors) off += e > 1.0 ? 1 : 0;
+  std::printf("[ measure ] %d points under the glare before; %zu of %zu kept tracks more than 1 px off\n",
+              under_glare_before, off, errors.size());
+  EXPECT_LT(off * 50, errors.size());
+}
+
+TEST(FeatureTrackFrontEnd, KeyframeRefreshesTheTracksWhenTheyThin) {
+  const cv::Mat base = texture(5);
+  FeatureTrackOptions options;
+  options.keyframe_interval = 1000;  // only thinning can trigger a keyframe
+  FeatureTrackFrontEnd front_end(FeatureOptions{}, options, camera());
+  std::size_t first_count = 0;
+  int refreshed_at = -1, born = 0;
+  for (int k = 0; k < 30 && refreshed_at < 0; ++k) {
+    // 12 px a frame to the left: the left part of the view leaves, new skin enters.
+    const TrackedFeatures f = front_end.next(view(base, motion(-12.0 * k, 0, 0)));
+    if (k == 0) {
+      first_count = f.track_ids.size();
+      continue;
+    }
+    if (f.keyframe) {
+      refreshed_at = k;
+      born = f.born;
+      // The new SIFT points fill the strip the old tracks left.
+      int right_strip = 0;
+      for (std::size_t i = static_cast<std::size_t>(f.carried); i < f.track_ids.size(); ++i) {
+        right_strip += f.features.keypoints[i].pt.x > 640 - 12.0 * k ? 1 : 0;
+      }
+      EXPECT_GT(right_strip, born / 2);
+    } else {
+      EXPECT_GE(f.carried, static_cast<int>(options.min_track_fraction * first_count));
+    }
+  }
+  std::printf("[ measure ] keyframe at frame %d, %d tracks born (first keyframe %zu)\n", refreshed_at, born, first_count);
+  ASSERT_GT(refreshed_at, 3);  // not at once: the tracks were still fine
+  EXPECT_LT(refreshed_at, 25);
+  EXPECT_GT(born, 50);
+}
+
+TEST(FeatureTrackFrontEnd, NoMotionKeepsEveryTrackAndKeyframesOnlyOnInterval) {
+  const cv::Mat base = texture(6);
+  FeatureTrackOptions options;
+  options.keyframe_interval = 4;
+  FeatureTrackFrontEnd front_end(FeatureOptions{}, options, camera());
+  const cv::Mat frame = view(base, motion(0, 0, 0));
+  const std::size_t count = front_end.next(frame).track_ids.size();
+  for (int k = 1; k <= 8; ++k) {
+    const TrackedFeatures f = front_end.next(frame);
+    EXPECT_EQ(f.keyframe, k % 4 == 0) << "frame " << k;
+    // A few SIFT points on flat texture have too weak a gradient for the flow.
+    EXPECT_GE(f.carried, static_cast<int>(count * 99 / 100));
+    EXPECT_LE(f.born, static_cast<int>(count / 100));  // SIFT finds the points the tracks already hold
+  }
+}
+
+TEST(FeatureTrackFrontEnd, AJumpTheFlowCannotFollowIsRelinkedByDescriptor) {
+  const cv::Mat base = texture(7);
+  FeatureTrackFrontEnd front_end(FeatureOptions{}, FeatureTrackOptions{}, camera());
+  const cv::Matx23d M0 = motion(0, 0, 0), M1 = motion(-180.0, 0, 0);
+  const TrackedFeatures first = front_end.next(view(base, M0));
+  const TrackedFeatures second = front_end.next(view(base, M1));
+  EXPECT_TRUE(second.keyframe);
+  EXPECT_GT(second.relinked, 100);
+  const std::vector<double> errors = track_errors(first, M0, second, M1);
+  ASSERT_GE(errors.size(), static_cast<std::size_t>(second.relinked));
+  std::size_t close = 0;
+  for (double e : errors) close += e < 1.5 ? 1 : 0;
+  EXPECT_GT(close, errors.size() * 85 / 100);  // the rest is for RANSAC
+  // Consumers join the frames by id.
+  EXPECT_EQ(match_track_ids(first.track_ids, second.track_ids).size(), errors.size());
+}
+
+TEST(FeatureTrackFrontEnd, BadOptionsAndFramesAreRefusedByName) {
+  FeatureTrackOptions options;
+  options.window_px = 20;
+  EXPECT_NE(options.check().find("window_px"), std::string::npos);
+  options = {};
+  options.flow_highpass_px = 4;
+  EXPECT_NE(options.check().find("flow_highpass_px"), std::string::npos);
+  options = {};
+  options.relink.ratio = 2.0;
+  EXPECT_NE(options.check().find("relink.ratio"), std::string::npos);
+  EXPECT_THROW(FeatureTrackFrontEnd(FeatureOptions{}, options, camera()), Error);
+  FeatureTrackFrontEnd front_end(FeatureOptions{}, FeatureTrackOptions{}, camera());
+  EXPECT_THROW(front_end.next(cv::Mat(240, 320, CV_8UC3, cv::Scalar::all(0))), Error);
+}
+
+}  // namespace
+}  // namespace skinmap
