@@ -68,8 +68,8 @@ TEST(SkinmapCli, CalibrateUltrasoundRecoversTheSimulatedProbeTransform) {
   const auto [deg, mm] = transform_error(probe["T_camera_image"], truth);
   std::printf("[ measure ] calibrate ultrasound: %.3f deg, %.3f mm from the truth; residual %.4f mm RMS, %.4f max\n", deg, mm,
               probe["residual_mm"].get<double>(), probe["residual_max_mm"].get<double>());
-  // Measured 0.52 deg and 0.34 mm: most of it is the intrinsics' error (fx 613 for 617);
-  // with the true intrinsics the same views give 0.14 deg and 0.08 mm.
+  // Measured 0.224 deg and 0.205 mm with intrinsics from `calibrate camera` on the
+  // field-covering recording (0.52 deg, 0.34 mm when its fx was 613 for 617).
   EXPECT_LT(deg, 1.0);
   EXPECT_LT(mm, 0.6);
   EXPECT_LT(probe["residual_mm"].get<double>(), 0.1);
