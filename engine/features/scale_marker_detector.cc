@@ -155,14 +155,12 @@ double sample(const cv::Mat& image, const Eigen::Vector2d& p) {
 struct LinearLight {
   cv::Mat image;
   Eigen::Vector2d origin = Eigen::Vector2d::Zero();  // of the window in the image
-  double gamma = 1.0;
   double at(const Eigen::Vector2d& p) const { return sample(image, p - origin); }
 };
 
 LinearLight linear_light(const cv::Mat& grey, const cv::Rect& window, double gamma) {
   LinearLight out;
   out.origin = Eigen::Vector2d(window.x, window.y);
-  out.gamma = gamma;
   grey(window).convertTo(out.image, CV_32F, 1.0 / 255.0);
   if (gamma != 1.0) cv::pow(out.image, gamma, out.image);
   cv::GaussianBlur(out.image, out.image, cv::Size(0, 0), 1.0);
@@ -231,7 +229,8 @@ double edge_skew(const LinearLight& light, const Corners& outline) {
 }
 
 // The candidate's surroundings in linear light at the camera's gamma: `gamma` when
-// given, else the one (in [1, 2.8]) under which its edges are symmetric.
+// given (other than 1, which `smooth` already is), else the one (in [1, 2.8]) under
+// which its edges are symmetric.
 LinearLight linear_light_around(const cv::Mat& grey, const Corners& outline, double gamma) {
   double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
   for (const Eigen::Vector2d& c : outline) {
@@ -873,7 +872,11 @@ std::optional<ScaleMarkerDetection> detect_scale_marker(const cv::Mat& grey, con
       grey.convertTo(smooth, CV_32F);
       cv::GaussianBlur(smooth, smooth, cv::Size(0, 0), 1.0);
     }
-    const auto refined = refine(smooth, linear_light_around(grey, rough, options.camera_gamma), rough, options);
+    // Grey as it is is already smoothed in `smooth` (its scale does not move a slope's peak).
+    const auto refined = refine(smooth,
+                                options.camera_gamma == 1.0 ? LinearLight{smooth, Eigen::Vector2d::Zero()}
+                                                            : linear_light_around(grey, rough, options.camera_gamma),
+                                rough, options);
     if (!refined) continue;
     verified.push_back(rough_centre);
     if (refined->ink_fill < 0.6) continue;  // glints and reflections cover the rest
