@@ -32,7 +32,13 @@ struct CameraLook {
   int exposure_level = 3;          // 1..4; level 3 is the thesis's working level
   double base_exposure_ms = 2.0;   // exposure time at level 1; doubles per level
   double focus_mm = 27.5;          // focal plane distance
-  double aperture_mm = 1.0;        // entrance pupil; sets the defocus blur
+  // Entrance pupil; sets the defocus blur. The thesis (4.1, 8.2.1) found tilts up to
+  // about +-20 degrees usable, beyond which skin features blur too much to extract; here
+  // a tilt raises the camera by 40 mm x sin(tilt) (8 mm at 12 degrees). Keypoints per
+  // frame on a 30 degree tilt sweep (tone 2) by tilt 0-5/5-10/10-15/15-20/20-25 deg:
+  // 2470/2460/1970/1130/660 at 0.35 mm, against 2330/1080/520/370/250 at 1 mm, where
+  // features were already halved at 5-10 degrees.
+  double aperture_mm = 0.35;
   double lens_blur_px = 0.7;       // in-focus blur (diffraction, lens, Bayer demosaicing)
   // Photo-electrons (green pixel) at full scale at level 3: a webcam at the analog gain
   // it needs under the probe's LED, so far below the pixel's full well; red and blue
