@@ -6,9 +6,13 @@
 // bundle adjustment off (the thesis' incremental scheme).
 //
 // Usage: bench_slam [--quick] [--only NAME] [--length-mm L] [--seed N] [--results DIR]
+//                   [--marker-gamma G] [--flat-skin]
 // Development aids (environment): SKINMAP_BENCH_SESSION=DIR evaluates one recorded
 // session with ground truth; SKINMAP_BENCH_NO_BASELINE skips the baseline runs;
-// SKINMAP_BENCH_DEBUG prints per-window scale and per-frame errors.
+// SKINMAP_BENCH_DEBUG prints per-window scale and per-frame errors;
+// SKINMAP_BENCH_NO_RELOCALIZATION skips the relocalization figures;
+// SKINMAP_BENCH_MARKER_CHECK only compares the detected marker with its true projection. --marker-gamma G
+// and --flat-skin override the marker's edge gamma and skin model (bisecting the scale).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -19,9 +23,13 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Geometry>
+#include <opencv2/imgproc.hpp>
+
 #include "bench/harness/bench_report.h"
 #include "engine/core/log.h"
 #include "engine/geometry/trajectory_error.h"
+#include "engine/features/scale_marker_detector.h"
 #include "engine/simulation/scene_camera_frames.h"
 #include "engine/simulation/simulator.h"
 #include "engine/io/session_bundle.h"
@@ -227,6 +235,93 @@ std::vector<Case> cases(double length_mm, std::uint32_t seed, bool quick) {
   return all;
 }
 
+// The map's own scale where the marker is (development aid, SKINMAP_BENCH_DEBUG): the
+// map points seen within three marker sides of it against their true places (each
+// pixel's ray from the true camera met with the true skin, gel refraction ignored),
+// fitted by a similarity. 1 when the marker gave the map its true scale there, whatever
+// the scale drift elsewhere along the sweep does to the trajectory's overall scale.
+std::optional<double> map_scale_at_marker(const SlamResult& slam, const SimulatedScene& scene) {
+  const ScaleMarker* marker = scene.marker();
+  if (marker == nullptr) return std::nullopt;
+  const Surface& surface = scene.surface();
+  const Eigen::Vector3d centre = surface.point(marker->center_uv.x(), marker->center_uv.y());
+  const Eigen::Matrix3d K = scene.camera().K();
+  const Eigen::Matrix3d K_inv = K.inverse();
+  std::vector<char> taken(static_cast<std::size_t>(slam.map.point_count()), 0);
+  std::vector<Eigen::Vector3d> estimated, truth;
+  for (std::size_t i = 0; i < slam.frames.size(); ++i) {
+    const SlamFrame& f = slam.frames[i];
+    if (!f.tracked) continue;
+    const Rigid3 world_from_camera = scene.world_from_camera(i);
+    const Eigen::Vector3d in_camera = world_from_camera.inverse() * centre;
+    if (in_camera.z() <= 0.0) continue;
+    const Eigen::Vector2d px = (K * in_camera).hnormalized();
+    const double radius = 3.0 * marker->size_mm * K(0, 0) / in_camera.z();
+    if (px.x() < radius || px.y() < radius || px.x() > scene.camera().width() - radius ||
+        px.y() > scene.camera().height() - radius) {
+      continue;
+    }
+    for (std::size_t j = 0; j < f.map_points.size(); ++j) {
+      if ((f.pixels[j] - px).norm() > radius) continue;
+      const int p = slam.map.resolve(f.map_points[j]);
+      if (p < 0 || taken[static_cast<std::size_t>(p)]) continue;
+      const Eigen::Vector3d ray = world_from_camera.rotate(K_inv * f.pixels[j].homogeneous());
+      const auto t = surface.intersect(world_from_camera.translation, ray);
+      if (!t) continue;
+      taken[static_cast<std::size_t>(p)] = 1;
+      estimated.push_back(slam.map.point(p).position);
+      truth.push_back(world_from_camera.translation + *t * ray);
+    }
+  }
+  if (estimated.size() < 20) return std::nullopt;
+  Eigen::Matrix3Xd a(3, static_cast<Eigen::Index>(estimated.size())), b(3, static_cast<Eigen::Index>(truth.size()));
+  for (std::size_t k = 0; k < estimated.size(); ++k) {
+    a.col(static_cast<Eigen::Index>(k)) = estimated[k];
+    b.col(static_cast<Eigen::Index>(k)) = truth[k];
+  }
+  return std::cbrt(Eigen::umeyama(a, b, true).topLeftCorner<3, 3>().determinant());
+}
+
+// The detector's side against the true corners' projection, per frame that sees the
+// whole marker (development aid): the median of detected / true - 1 over the frames
+// and its spread. Gel over the sticker magnifies its image by ~1% (apparent depth).
+void print_marker_side_check(const SimulatedScene& scene, const ScaleMarkerOptions& options) {
+  const ScaleMarker* marker = scene.marker();
+  if (marker == nullptr) return;
+  std::vector<double> ratios;
+  for (std::size_t i = 0; i < scene.frame_count(); ++i) {
+    const Rigid3 camera_from_world = scene.world_from_camera(i).inverse();
+    std::array<Eigen::Vector2d, 4> truth;
+    bool visible = true;
+    for (int c = 0; c < 4; ++c) {
+      const Eigen::Vector2d uv = marker->corners_uv()[static_cast<std::size_t>(c)];
+      const auto px = scene.camera().project(camera_from_world * scene.surface().point(uv.x(), uv.y()));
+      visible = visible && px && scene.camera().in_image(*px, 40.0);
+      if (px) truth[static_cast<std::size_t>(c)] = *px;
+    }
+    if (!visible) continue;
+    cv::Mat grey;
+    cv::cvtColor(scene.render_camera(i), grey, cv::COLOR_BGR2GRAY);
+    const auto d = detect_scale_marker(grey, options);
+    if (!d) {
+      std::printf("    frame %zu: marker in view, not detected\n", i);
+      continue;
+    }
+    double detected = 0.0, expected = 0.0;
+    for (int c = 0; c < 4; ++c) {
+      detected += (d->corners[static_cast<std::size_t>((c + 1) % 4)] - d->corners[static_cast<std::size_t>(c)]).norm();
+      expected += (truth[static_cast<std::size_t>((c + 1) % 4)] - truth[static_cast<std::size_t>(c)]).norm();
+    }
+    ratios.push_back(detected / expected - 1.0);
+    std::printf("    frame %zu: detected side %.2f px, true %.2f px (%+.2f%%), corners %.2f px off\n", i, detected / 4,
+                expected / 4, 100.0 * ratios.back(), marker_corner_distance(d->corners, truth));
+  }
+  if (ratios.empty()) return;
+  std::sort(ratios.begin(), ratios.end());
+  std::printf("    detected side against the true projection: median %+.2f%% (%zu frames, %+.2f..%+.2f%%)\n",
+              100.0 * ratios[ratios.size() / 2], ratios.size(), 100.0 * ratios.front(), 100.0 * ratios.back());
+}
+
 struct RelocalizationFigures {
   int frames = 0, found = 0;
   double precision = 0.0, recall = 0.0, mean_mm = 0.0, mean_deg = 0.0, max_mm = 0.0;
@@ -291,6 +386,8 @@ int main(int argc, char** argv) {
   std::uint32_t seed = 7;
   bool quick = false;
   std::string only;
+  double marker_gamma = -1.0;  // development aid: <0 keeps SlamOptions' choice
+  bool flat_skin = false;      // development aid: the plane through the skin points
   std::filesystem::path results = bench::default_results_dir();
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--quick") == 0) quick = true;
@@ -298,6 +395,8 @@ int main(int argc, char** argv) {
     else if (i + 1 < argc && std::strcmp(argv[i], "--length-mm") == 0) length_mm = std::atof(argv[++i]);
     else if (i + 1 < argc && std::strcmp(argv[i], "--seed") == 0) seed = static_cast<std::uint32_t>(std::atoi(argv[++i]));
     else if (i + 1 < argc && std::strcmp(argv[i], "--results") == 0) results = argv[++i];
+    else if (i + 1 < argc && std::strcmp(argv[i], "--marker-gamma") == 0) marker_gamma = std::atof(argv[++i]);
+    else if (std::strcmp(argv[i], "--flat-skin") == 0) flat_skin = true;
   }
   if (std::getenv("SKINMAP_BENCH_DEBUG") != nullptr) set_log_level(LogLevel::kDebug);
   if (const char* dir = std::getenv("SKINMAP_BENCH_SESSION"); dir != nullptr) {
@@ -347,12 +446,21 @@ int main(int argc, char** argv) {
   for (const Case& c : cases(length_mm, seed, quick)) {
     if (!only.empty() && c.name.find(only) == std::string::npos) continue;
     const SimulatedScene scene(c.simulation);
+    if (std::getenv("SKINMAP_BENCH_MARKER_CHECK") != nullptr) {
+      std::printf("%s:\n", c.name.c_str());
+      SlamOptions options;
+      if (marker_gamma >= 0.0) options.marker.camera_gamma = marker_gamma;
+      print_marker_side_check(scene, options.marker);
+      continue;
+    }
     for (const bool full : {false, true}) {
       if (!full && std::getenv("SKINMAP_BENCH_NO_BASELINE") != nullptr) continue;
       SlamOptions options;
       options.marker_size_mm = c.simulation.marker ? c.simulation.marker_size_mm : 0.0;
       options.loop_closure.enabled = full;
       options.final_bundle_adjustment = full;
+      if (marker_gamma >= 0.0) options.marker.camera_gamma = marker_gamma;
+      if (flat_skin) options.marker_fit.skin_height_field = false;
       const Outcome out = run_case(scene, options);
       const std::string label = c.name + (full ? "" : " (incremental baseline)");
       int tracked = 0;
@@ -390,6 +498,15 @@ int main(int argc, char** argv) {
                       e.translation_xyz_mm.x(), e.translation_xyz_mm.y(), e.translation_xyz_mm.z(), e.rotation_deg,
                       out.slam.frames[e.index].keyframe ? " kf" : "");
         }
+        if (const auto local = map_scale_at_marker(out.slam, scene)) {
+          std::printf("    signed scale error (estimate/truth - 1): overall %+.2f%%, of the map at the marker %+.2f%%",
+                      100.0 * (1.0 / out.aligned->scale - 1.0), 100.0 * (1.0 / *local - 1.0));
+          if (out.slam.marker && out.slam.marker_free) {
+            std::printf(", the free corner fit's at the marker %+.2f%%",
+                        100.0 * (out.slam.marker->side / (*local * out.slam.marker_free->side) - 1.0));
+          }
+          std::printf("\n");
+        }
         if (out.slam.marker) {
           std::printf("    marker: views %d side %.4f mm residual %.5f mm reproj %.3f px parallax %.2f deg scale %.4f\n",
                       out.slam.marker->views, out.slam.marker->side, out.slam.marker->triangulation_residual,
@@ -419,7 +536,8 @@ int main(int argc, char** argv) {
         std::printf("    scale err %.2f%% held on the mapped skin, %.2f%% from the corners alone\n", scale_error, free_error);
       }
       report.add({label + ": wall time", out.seconds, "s", "", std::to_string(static_cast<int>(n)) + " frames"});
-      if (full && c.name.find("plane linear natural") != std::string::npos) {
+      const bool relocalization = std::getenv("SKINMAP_BENCH_NO_RELOCALIZATION") == nullptr;
+      if (full && relocalization && c.name.find("plane linear natural") != std::string::npos) {
         // Relocalization, thesis protocol: the session's own non-keyframes against its map,
         // compared with their SLAM poses (map units: mm when metric, else the nominal
         // working distance's unit, within a few percent of mm).
@@ -427,7 +545,7 @@ int main(int argc, char** argv) {
         for (const SlamFrame& f : out.slam.frames) own.push_back(f.tracked ? std::optional<Rigid3>(f.camera_from_world) : std::nullopt);
         add_relocalization(report, c.name + ", relocalized in its own map", relocalize_all(out.slam, scene, own, true));
       }
-      if (full && c.name.find("plane linear natural") != std::string::npos && out.slam.metric) {
+      if (full && relocalization && c.name.find("plane linear natural") != std::string::npos && out.slam.metric) {
         // A second visit under other lighting and exposure, against ground truth brought into
         // the map's frame through the map's first keyframe.
         SimulationOptions second = c.simulation;

@@ -56,10 +56,10 @@ struct ScaleMarkerOptions {
   // Reported confidence below this is no detection.
   double min_confidence = 0.5;
   // The camera's output encoding, so that edges are located in linear light, where a
-  // blurred edge is symmetric (video cameras: about 2.2); 0: per candidate, the gamma
-  // under which its edges are symmetric. 1 (grey as it is) by default: with a sharp
-  // marker, or blur applied to encoded grey, that is exact; SLAM's metric scale asks
-  // for 0 (see SlamOptions::marker).
+  // blurred edge is symmetric (video cameras: about 2.2); 0: per candidate, from its edges' skew
+  // (weak: on simulated frames it hardly moves with gamma). 1 (grey as it is) by default:
+  // with a sharp marker, or blur applied to encoded grey, that is exact; SLAM's metric
+  // scale asks for 2.2 (see SlamOptions::marker).
   double camera_gamma = 1.0;
 
   std::string check() const;

@@ -69,6 +69,9 @@ struct MarkerFitOptions {
   // The skin plane is fitted to map points seen within this many marker sides of its
   // centre (0: fit the square free, from the corners alone).
   double skin_radius_sides = 3.0;
+  // The skin at the marker from a quadratic height field (fit_skin_at_marker) rather
+  // than the plane through the points.
+  bool skin_height_field = true;
 
   std::string check() const;  // empty when valid, else what is wrong
 };

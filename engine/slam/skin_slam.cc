@@ -304,6 +304,7 @@ class SessionSlam {
         near.push_back(map().point(p).position);
       }
     }
+    if (!options_.marker_fit.skin_height_field) return fit_marker_skin_plane(near);
     return fit_skin_at_marker(near, sightings, view_.K);
   }
 

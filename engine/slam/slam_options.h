@@ -110,12 +110,16 @@ struct SlamOptions {
   // the benches: the local adjustments leave a self-consistent map, and a global one
   // over non-rigid skin traded drift for residual (plane sweep 0.30 -> 0.37 mm/10 mm).
   bool final_bundle_adjustment = true;
-  // The marker's edges in linear light at the gamma its edges show: a defocused marker
-  // read in gamma-encoded grey measured ~3% small on the simulator (and the scale 3%
-  // large); the phantom's volume at SLAM poses went from +1.5..+2.4% to -0.6..+0.5%.
+  // The marker's edges in linear light at a video camera's encoding (2.2, as sRGB): read
+  // in encoded grey a blurred marker measures small and the scale comes out large.
+  // Against the true corners' projection, over the 8 bench_slam sweeps' marker frames,
+  // the median side error went from -1.1..-6.6% (grey as is) to -0.6..-3.5% at 2.2.
+  // Not the gamma guessed per candidate from its edges' skew (camera_gamma = 0): on
+  // those frames the skew hardly moves with gamma, and the guess fell back to 1 or 2.2
+  // at random, giving -1.1..-5.4%.
   ScaleMarkerOptions marker = [] {
     ScaleMarkerOptions o;
-    o.camera_gamma = 0.0;
+    o.camera_gamma = 2.2;
     return o;
   }();
   MarkerFitOptions marker_fit;

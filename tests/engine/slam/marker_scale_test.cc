@@ -1,10 +1,15 @@
 #include "engine/slam/marker_scale.h"
 #include "engine/slam/marker_skin_surface.h"
 
+#include <algorithm>
 #include <random>
 
 #include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
 
+#include "engine/features/scale_marker_detector.h"
+#include "engine/simulation/simulator.h"
+#include "engine/slam/slam_options.h"
 #include "tests/engine/slam/synthetic_scene.h"
 
 namespace skinmap {
@@ -143,6 +148,61 @@ TEST(MarkerScale, OnALimbTheSkinIsTakenWhereTheMarkerLiesNotAsThePlaneAroundIt) 
   for (int i = 0; i < 60; ++i) band.emplace_back(centre.x() + 0.2 * (i % 30) - 3.0, centre.y() + 0.05 * (i / 30), 27.5);
   const auto flat = fit_skin_at_marker(band, sightings(1.0, 0.2, 8, 12), testing::rig_K());
   if (flat) EXPECT_NEAR(depth_at_marker(*flat), 27.5, 0.01);
+}
+
+// Median over the frames that see the whole marker of detected side / true side - 1,
+// the true side being the projection of the marker's true corners.
+double median_side_error(const sim::SimulatedScene& scene, const ScaleMarkerOptions& options, int* frames) {
+  const sim::ScaleMarker& marker = *scene.marker();
+  std::vector<double> errors;
+  for (std::size_t i = 0; i < scene.frame_count(); ++i) {
+    const Rigid3 camera_from_world = scene.world_from_camera(i).inverse();
+    std::array<Eigen::Vector2d, 4> truth;
+    bool visible = true;
+    for (std::size_t c = 0; c < 4; ++c) {
+      const Eigen::Vector2d uv = marker.corners_uv()[c];
+      const auto px = scene.camera().project(camera_from_world * scene.surface().point(uv.x(), uv.y()));
+      visible = visible && px && scene.camera().in_image(*px, 40.0);
+      if (px) truth[c] = *px;
+    }
+    if (!visible) continue;
+    cv::Mat grey;
+    cv::cvtColor(scene.render_camera(i), grey, cv::COLOR_BGR2GRAY);
+    const auto detection = detect_scale_marker(grey, options);
+    if (!detection) continue;
+    double detected = 0.0, expected = 0.0;
+    for (std::size_t c = 0; c < 4; ++c) {
+      detected += (detection->corners[(c + 1) % 4] - detection->corners[c]).norm();
+      expected += (truth[(c + 1) % 4] - truth[c]).norm();
+    }
+    errors.push_back(detected / expected - 1.0);
+  }
+  *frames = static_cast<int>(errors.size());
+  if (errors.empty()) return 1.0;
+  std::nth_element(errors.begin(), errors.begin() + static_cast<long>(errors.size() / 2), errors.end());
+  return errors[errors.size() / 2];
+}
+
+TEST(MarkerScale, SlamReadsTheMarkersEdgesInLinearLightSoItsSideIsNotShrunkByTheBlur) {
+  // The simulator's camera blurs in radiance and encodes at gamma 2.2; a tilted probe
+  // sees the marker obliquely and partly out of focus.
+  sim::SimulationOptions options;
+  options.seed = 7;
+  options.path.type = sim::PathType::kTilt;
+  options.path.length_mm = 12.0;
+  const sim::SimulatedScene scene(options);
+  ScaleMarkerOptions grey_as_is;
+  grey_as_is.camera_gamma = 1.0;
+  int grey_frames = 0, slam_frames = 0;
+  const double grey = median_side_error(scene, grey_as_is, &grey_frames);
+  const double slam = median_side_error(scene, SlamOptions{}.marker, &slam_frames);
+  ASSERT_GE(grey_frames, 5);
+  ASSERT_GE(slam_frames, 5);
+  // Measured: -1.6% grey as is, -0.3% in linear light (-1.9 / -0.4% with the 1 mm
+  // aperture the simulator had before).
+  EXPECT_LT(grey, -0.012) << "grey as is: the side shrinks by a fraction of the blur";
+  EXPECT_GT(slam, grey + 0.01) << "grey " << grey << ", SLAM's " << slam;
+  EXPECT_LT(std::abs(slam), 0.01);
 }
 
 TEST(MarkerScale, SaysWhyItRefuses) {
