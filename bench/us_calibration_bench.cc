@@ -6,9 +6,12 @@
 // joint refinement of board poses. Both with the true intrinsics and with those of
 // `calibrate camera` on the recording's own checkerboard views (a field-covering,
 // tilted session, the simulator's default), whose errors against the true intrinsics
-// are reported too.
+// are reported too. The sensitivity rows set one intrinsic at a time to calibrate
+// camera's value (fx, fy fitted apart) with the others true: the single-wall solution
+// follows fy/fx, not the common focal length, hence square pixels held by default.
 //
-// Usage: bench_us_calibration [--seeds N] [--subsets K] [--floor-sigma-mm S] [--results DIR]
+// Usage: bench_us_calibration [--seeds N] [--subsets K] [--floor-sigma-mm S] [--tilt DEG] [--sensitivity 0|1]
+//                             [--results DIR]
 #include <unistd.h>
 
 #include <algorithm>
@@ -16,12 +19,14 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <functional>
 #include <map>
 #include <random>
 
 #include <opencv2/imgcodecs.hpp>
 
 #include "bench/harness/bench_report.h"
+#include "engine/calibration/board_pose.h"
 #include "engine/calibration/single_wall_measurement.h"
 #include "engine/geometry/rotation.h"
 #include "engine/simulation/simulator.h"
@@ -66,12 +71,16 @@ double maximum(const std::vector<double>& v) { return v.empty() ? 0.0 : *std::ma
 
 int main(int argc, char** argv) {
   int seeds = 5, subsets = 4;
+  bool sensitivity_on = true;
+  std::vector<double> tilts = {30.0, 20.0};
   UltrasoundCalibrationOptions calibration_options;
   fs::path results = bench::default_results_dir();
   for (int i = 1; i + 1 < argc; i += 2) {
     if (std::strcmp(argv[i], "--seeds") == 0) seeds = std::atoi(argv[i + 1]);
     else if (std::strcmp(argv[i], "--subsets") == 0) subsets = std::atoi(argv[i + 1]);
     else if (std::strcmp(argv[i], "--results") == 0) results = argv[i + 1];
+    else if (std::strcmp(argv[i], "--tilt") == 0) tilts = {std::atof(argv[i + 1])};
+    else if (std::strcmp(argv[i], "--sensitivity") == 0) sensitivity_on = std::atoi(argv[i + 1]) != 0;
     else if (std::strcmp(argv[i], "--floor-sigma-mm") == 0) calibration_options.floor_sigma_mm = std::atof(argv[i + 1]);
   }
   bench::BenchReport report(
@@ -90,8 +99,10 @@ int main(int argc, char** argv) {
   const int views = sim::CalibrationOptions{}.single_wall_views;
   const std::vector<int> counts = {views, 20, 10, 6};
 
-  for (const double tilt : {30.0, 20.0}) {
+  for (const double tilt : tilts) {
     std::map<std::string, Samples> samples;
+    // Sensitivity: the true intrinsics with one of them set to calibrate camera's value.
+    std::map<std::string, Samples> sensitivity;
     double line_err = 0.0, board_deg = 0.0, board_mm = 0.0, measure_s = 0.0;
     // |error| of calibrate camera's fx fy cx cy k1 k2 against the simulator's, its
     // reported fx sd, all averaged over recordings.
@@ -118,9 +129,9 @@ int main(int argc, char** argv) {
                                            true_camera.distortion()[0], true_camera.distortion()[1]};
       for (std::size_t k = 0; k < estimate.size(); ++k) intrinsic_err[k] += std::abs(estimate[k] - truth[k]) / seeds;
       fx_sd += intrinsics.K_sd[0] / seeds;
-      std::printf("  tilt %.0f seed %d: calibrate camera fx %.2f fy %.2f cx %.2f cy %.2f k1 %.4f k2 %.4f, coverage %.2f, %s\n",
+      std::printf("  tilt %.0f seed %d: calibrate camera fx %.2f fy %.2f cx %.2f cy %.2f k1 %.4f k2 %.4f, coverage %.2f, %s; %s\n",
                   tilt, seed, estimate[0], estimate[1], estimate[2], estimate[3], estimate[4], estimate[5],
-                  intrinsics.coverage, intrinsics.distortion_model.c_str());
+                  intrinsics.coverage, intrinsics.distortion_model.c_str(), intrinsics.aspect_ratio.c_str());
       const CameraModel calibrated = CameraModel::from_k(std::vector<double>(intrinsics.K.begin(), intrinsics.K.end()),
                                                          std::vector<double>(intrinsics.distortion.begin(), intrinsics.distortion.end()),
                                                          intrinsics.width, intrinsics.height);
@@ -145,6 +156,46 @@ int main(int argc, char** argv) {
           }
           if (m.usable) measured.push_back(m.view);
         }
+        if (true_intrinsics && sensitivity_on) {
+          // The true intrinsics with some set to those of calibrate camera with fx, fy
+          // fitted apart (before square pixels were held), the views re-posed from their
+          // corners: which intrinsic's error the single-wall solution is sensitive to.
+          CameraCalibrationOptions free_aspect;
+          free_aspect.aspect_ratio = AspectRatio::kFree;
+          const CameraCalibration fitted = calibrate_camera(boards, names, board, free_aspect, Progress::none());
+          using Edit = std::function<void(std::array<double, 9>&, std::array<double, 5>&)>;
+          const std::array<double, 9> fk = fitted.K;
+          const std::array<double, 5> fd = fitted.distortion;
+          const double mean_f = 0.5 * (fk[0] + fk[4]);
+          const std::vector<std::pair<std::string, Edit>> variants = {
+              {"fx", [&](auto& k, auto&) { k[0] = fk[0]; }},
+              {"fy", [&](auto& k, auto&) { k[4] = fk[4]; }},
+              {"fx and fy at their mean", [&](auto& k, auto&) { k[0] = k[4] = mean_f; }},
+              {"fy/fx only", [&](auto& k, auto&) { k[0] *= fk[0] / mean_f, k[4] *= fk[4] / mean_f; }},
+              {"cx", [&](auto& k, auto&) { k[2] = fk[2]; }},
+              {"cy", [&](auto& k, auto&) { k[5] = fk[5]; }},
+              {"k1", [&](auto&, auto& d) { d[0] = fd[0]; }},
+              {"all", [&](auto& k, auto& d) { k = fk, d = fd; }}};
+          for (const auto& [name, edit] : variants) {
+            std::array<double, 9> k = true_camera.k_row_major9();
+            std::array<double, 5> d = true_camera.distortion();
+            edit(k, d);
+            const CameraModel perturbed = CameraModel::from_k(std::vector<double>(k.begin(), k.end()),
+                                                              std::vector<double>(d.begin(), d.end()), true_camera.width(),
+                                                              true_camera.height());
+            std::vector<SingleWallView> reposed = measured;
+            for (SingleWallView& v : reposed) {
+              if (const auto pose = board_pose_from_corners(v.corners_px, perturbed, board)) {
+                v.pattern_from_camera = pose->camera_from_board.inverse();
+              }
+            }
+            const UltrasoundCalibration c =
+                calibrate_single_wall(reposed, spacing, co.wall_depth_mm, calibration_options, &perturbed, &board);
+            Samples& out = sensitivity[name];
+            out.deg.push_back(rotation_distance_deg(c.camera_from_image, true_image));
+            out.mm.push_back(translation_distance(c.camera_from_image, true_image));
+          }
+        }
         std::mt19937 rng(static_cast<unsigned>(seed));
         for (const int n : counts) {
           for (int s = 0; s < (n == views ? 1 : subsets); ++s) {
@@ -166,6 +217,16 @@ int main(int argc, char** argv) {
               out.sd_deg.push_back(c.covariance.empty() ? 1e3 : maximum({c.rotation_sd_deg.begin(), c.rotation_sd_deg.end()}));
               out.sd_mm.push_back(c.covariance.empty() ? 1e3 : maximum({c.translation_sd_mm.begin(), c.translation_sd_mm.end()}));
               out.warned += c.warnings.empty() ? 0 : 1;
+              if (n == views) {
+                const Eigen::AngleAxisd e(c.camera_from_image.rotation * true_image.rotation.inverse());
+                const Eigen::Vector3d axis_deg = e.angle() * e.axis() * 180.0 / M_PI;
+                std::printf("  tilt %.0f seed %d %s: %.3f deg (camera x y z %+.3f %+.3f %+.3f) %.3f mm, sd %.3f %.3f %.3f deg "
+                            "%.3f %.3f %.3f mm, spread %.1f deg%s\n",
+                            tilt, seed, true_intrinsics ? "true" : "calibrated", out.deg.back(), axis_deg.x(), axis_deg.y(),
+                            axis_deg.z(), out.mm.back(), c.rotation_sd_deg[0], c.rotation_sd_deg[1], c.rotation_sd_deg[2],
+                            c.translation_sd_mm[0], c.translation_sd_mm[1], c.translation_sd_mm[2], c.normal_spread_deg,
+                            c.warnings.empty() ? "" : (", warned: " + c.warnings.front()).c_str());
+              }
             } catch (const std::exception& e) {
               std::printf("  tilt %.0f seed %d, %d views: %s\n", tilt, seed, n, e.what());
             }
@@ -175,6 +236,13 @@ int main(int argc, char** argv) {
       fs::remove_all(work);
     }
     const std::string prefix = "tilt " + std::to_string(static_cast<int>(tilt)) + " deg";
+    for (const auto& [name, s] : sensitivity) {
+      const std::string label = prefix + ", 40 views, sensitivity: true intrinsics but " + name + " as fitted with fx, fy free";
+      std::printf("%s: rotation median %.3f max %.3f deg, translation median %.3f max %.3f mm\n", label.c_str(), median(s.deg),
+                  maximum(s.deg), median(s.mm), maximum(s.mm));
+      report.add({label + ": rotation error, median", median(s.deg), "deg", "", "views re-posed from their corners"});
+      report.add({label + ": translation error, median", median(s.mm), "mm", "", ""});
+    }
     std::printf("%s: %d of %d views usable; floor line error %.3f px; board pose error %.3f deg %.3f mm; |fx error| %.2f px "
                 "(reported sd %.2f); %.1f ms per view measured\n",
                 prefix.c_str(), usable_views, measured_views, line_err / usable_views, board_deg / usable_views,

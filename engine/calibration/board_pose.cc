@@ -37,6 +37,21 @@ std::optional<BoardPose> find_board_pose(const cv::Mat& image, const CameraModel
   const int half = std::clamp(static_cast<int>(0.4 * spacing), 2, 11);
   cv::cornerSubPix(grey, corners, cv::Size(half, half), cv::Size(-1, -1),
                    cv::TermCriteria(cv::TermCriteria::EPS | cv::TermCriteria::COUNT, 50, 1e-3));
+  std::vector<Eigen::Vector2d> found;
+  for (const cv::Point2f& c : corners) found.emplace_back(c.x, c.y);
+  std::optional<BoardPose> pose = board_pose_from_corners(found, camera, board);
+  if (!pose && why) *why = "no board pose fits the corners";
+  return pose;
+}
+
+std::optional<BoardPose> board_pose_from_corners(const std::vector<Eigen::Vector2d>& found, const CameraModel& camera,
+                                                 const CheckerboardSpec& board) {
+  if (found.size() != static_cast<std::size_t>(board.inner_cols * board.inner_rows)) {
+    throw Error(ErrorKind::kInvalidArgument, "board pose from corners", "corners",
+                "need " + std::to_string(board.inner_cols * board.inner_rows) + " corners, got " + std::to_string(found.size()));
+  }
+  std::vector<cv::Point2f> corners;
+  for (const Eigen::Vector2d& c : found) corners.emplace_back(static_cast<float>(c.x()), static_cast<float>(c.y()));
   std::vector<cv::Point3f> object;
   for (int j = 0; j < board.inner_rows; ++j)
     for (int i = 0; i < board.inner_cols; ++i)
@@ -45,10 +60,7 @@ std::optional<BoardPose> find_board_pose(const cv::Mat& image, const CameraModel
   cv::eigen2cv(camera.K(), K);
   for (int i = 0; i < 5; ++i) distortion.at<double>(i) = camera.distortion()[static_cast<std::size_t>(i)];
   cv::Mat rvec, tvec;
-  if (!cv::solvePnP(object, corners, K, distortion, rvec, tvec, false, cv::SOLVEPNP_IPPE)) {
-    if (why) *why = "no board pose fits the corners";
-    return std::nullopt;
-  }
+  if (!cv::solvePnP(object, corners, K, distortion, rvec, tvec, false, cv::SOLVEPNP_IPPE)) return std::nullopt;
   cv::solvePnPRefineLM(object, corners, K, distortion, rvec, tvec,
                        cv::TermCriteria(cv::TermCriteria::EPS | cv::TermCriteria::COUNT, 50, 1e-10));
   std::vector<cv::Point2f> projected;

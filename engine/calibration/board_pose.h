@@ -27,4 +27,10 @@ struct BoardPose {
 std::optional<BoardPose> find_board_pose(const cv::Mat& image, const CameraModel& camera, const CheckerboardSpec& board,
                                          std::string* why);
 
+// The pose from corners already found (row by row, board.inner_cols * inner_rows of
+// them): the detection does not depend on the intrinsics, so a view can be re-posed
+// under other intrinsics without its image. nullopt when no pose fits.
+std::optional<BoardPose> board_pose_from_corners(const std::vector<Eigen::Vector2d>& corners, const CameraModel& camera,
+                                                 const CheckerboardSpec& board);
+
 }  // namespace skinmap

@@ -166,7 +166,7 @@ CameraCalibration calibrate_camera(const std::vector<cv::Mat>& images, const std
   }
 
   int flags = 0;
-  if (options.fix_aspect_ratio) flags |= cv::CALIB_FIX_ASPECT_RATIO;
+  if (options.aspect_ratio == AspectRatio::kFixed) flags |= cv::CALIB_FIX_ASPECT_RATIO;
   if (options.zero_tangential) flags |= cv::CALIB_ZERO_TANGENT_DIST;
   std::vector<std::vector<cv::Point3f>> object_points(image_points.size(), board_points(board));
   progress.begin("calibrate", 0);
@@ -211,7 +211,38 @@ CameraCalibration calibrate_camera(const std::vector<cv::Mat>& images, const std
     }
     return model;
   };
-  int model = choose_model(seed);
+  // The aspect ratio by the data, at the distortion model chosen with it free; then the
+  // model again under the ratio kept. The seed has fx = fy, which CALIB_FIX_ASPECT_RATIO
+  // then holds.
+  std::string aspect_note;
+  const auto choose_aspect_and_model = [&]() {
+    int chosen = choose_model(seed);
+    if (options.aspect_ratio != AspectRatio::kAuto) {
+      aspect_note = options.aspect_ratio == AspectRatio::kFixed ? "fx = fy (asked for)" : "fx, fy free (asked for)";
+      return chosen;
+    }
+    const Fit free = fit_intrinsics(object_points, image_points, size, seed, chosen);
+    const Fit square = fit_intrinsics(object_points, image_points, size, seed, chosen | cv::CALIB_FIX_ASPECT_RATIO);
+    // calibrateCamera's RMS is over points; the residual's 2 per point less the
+    // parameters (intrinsics and 6 per view) estimate its variance.
+    double points = 0.0;
+    for (const auto& v : image_points) points += static_cast<double>(v.size());
+    const double dof = 2.0 * points - 6.0 * static_cast<double>(image_points.size()) - 9.0;
+    const double variance = free.rms_px * free.rms_px * points / std::max(1.0, dof);
+    const double chi2 = (square.rms_px * square.rms_px - free.rms_px * free.rms_px) * points / variance;
+    const double ratio = free.K.at<double>(1, 1) / free.K.at<double>(0, 0);
+    const std::string why = "the free fit's fy/fx " + fixed(ratio, 5) + " lowers the residual by " +
+                            fixed(std::sqrt(std::max(0.0, chi2)), 1) + " sd";
+    if (chi2 < 9.0) {
+      flags |= cv::CALIB_FIX_ASPECT_RATIO;
+      aspect_note = "fx = fy held: " + why + " (under 3)";
+      chosen = choose_model(seed);
+    } else {
+      aspect_note = "fx, fy free: " + why;
+    }
+    return chosen;
+  };
+  int model = choose_aspect_and_model();
   Fit fit = fit_intrinsics(object_points, image_points, size, seed, model);
   // A view whose corners were mis-detected (a blurred corner snapping to its neighbour)
   // drags the whole fit; drop views far worse than the rest, once, and refit.
@@ -239,7 +270,8 @@ CameraCalibration calibrate_camera(const std::vector<cv::Mat>& images, const std
     image_points = std::move(kept_points);
     used = std::move(kept_used);
     object_points.resize(image_points.size());
-    model = choose_model(seed);
+    flags &= ~(options.aspect_ratio == AspectRatio::kFixed ? 0 : cv::CALIB_FIX_ASPECT_RATIO);
+    model = choose_aspect_and_model();
     fit = fit_intrinsics(object_points, image_points, size, seed, model);
     view_rms = per_view_rms(object_points, image_points, fit.rvecs, fit.tvecs, fit.K, fit.distortion);
   }
@@ -247,13 +279,15 @@ CameraCalibration calibrate_camera(const std::vector<cv::Mat>& images, const std
   result.distortion_model = std::string("k1") + ((model & cv::CALIB_FIX_K2) ? "" : " k2") +
                             ((model & cv::CALIB_ZERO_TANGENT_DIST) ? "" : " p1 p2") + ((model & cv::CALIB_FIX_K3) ? "" : " k3");
   if (!model_note.empty()) result.distortion_model += " (" + model_note + ")";
+  result.square_pixels = (model & cv::CALIB_FIX_ASPECT_RATIO) != 0;
+  result.aspect_ratio = aspect_note;
   const cv::Mat& K = fit.K;
   const cv::Mat& distortion = fit.distortion;
   const std::vector<cv::Mat>& rvecs = fit.rvecs;
   const std::vector<cv::Mat>& tvecs = fit.tvecs;
   for (int i = 0; i < 4; ++i) result.K_sd[static_cast<std::size_t>(i)] = fit.sd.at<double>(i);
   // With fx tied to fy OpenCV reports fx's deviation as 0.
-  if (options.fix_aspect_ratio) result.K_sd[0] = result.K_sd[1] * K.at<double>(0, 0) / K.at<double>(1, 1);
+  if (result.square_pixels) result.K_sd[0] = result.K_sd[1] * K.at<double>(0, 0) / K.at<double>(1, 1);
   for (int i = 0; i < 5; ++i) result.distortion_sd[static_cast<std::size_t>(i)] = fit.sd.at<double>(i + 4);
   progress.end();
   for (int i = 0; i < 9; ++i) result.K[static_cast<std::size_t>(i)] = K.at<double>(i / 3, i % 3);
@@ -282,7 +316,7 @@ nlohmann::json calibration_to_json(const CameraCalibration& c) {
   }
   return {{"width", c.width}, {"height", c.height}, {"K", c.K}, {"distortion", c.distortion},
           {"rms_px", c.rms_px}, {"coverage", c.coverage}, {"K_sd", c.K_sd}, {"distortion_sd", c.distortion_sd},
-          {"distortion_model", c.distortion_model}, {"views", views}, {"warnings", c.warnings}};
+          {"distortion_model", c.distortion_model}, {"aspect_ratio", c.aspect_ratio}, {"views", views}, {"warnings", c.warnings}};
 }
 
 }  // namespace skinmap

@@ -28,8 +28,15 @@ struct CheckerboardSpec {
 // deviations); an unsupported term trades off against the focal length.
 enum class DistortionTerm { kAuto, kFit, kFix };
 
+// Whether fx and fy are fitted apart: kAuto holds fx = fy (square pixels, as nearly
+// every sensor has) unless freeing the ratio lowers the corner residual significantly
+// (over 3 sigma). An unsupported ratio is not harmless: a 0.05% error in fy/fx tilts a
+// millimetre board seen from 25 mm by ~0.5 deg, which the single-wall calibration
+// inherits (bench_us_calibration), while a common error of fx and fy costs nothing.
+enum class AspectRatio { kAuto, kFree, kFixed };
+
 struct CameraCalibrationOptions {
-  bool fix_aspect_ratio = false;  // fx = fy (OpenCV's CALIB_FIX_ASPECT_RATIO)
+  AspectRatio aspect_ratio = AspectRatio::kAuto;
   bool zero_tangential = false;   // p1 = p2 = 0
   DistortionTerm k3 = DistortionTerm::kAuto;
   DistortionTerm k2 = DistortionTerm::kAuto;  // kAuto drops k2 only once k3 is dropped
@@ -60,6 +67,8 @@ struct CameraCalibration {
   std::array<double, 4> K_sd{};
   std::array<double, 5> distortion_sd{};
   std::string distortion_model;  // the terms fitted and why any was held at 0
+  bool square_pixels = false;    // fx = fy held
+  std::string aspect_ratio;      // "fx = fy" or "fx, fy free", and why
   double rms_px = 0.0;
   double coverage = 0.0;  // fraction of grid cells with at least one corner
   std::vector<CalibrationView> views;
@@ -73,7 +82,7 @@ CameraCalibration calibrate_camera(const std::vector<cv::Mat>& images, const std
                                    Progress& progress);
 
 // {"width","height","K","distortion","rms_px","coverage","K_sd","distortion_sd",
-// "distortion_model","views":[...],"warnings":[...]}:
+// "distortion_model","aspect_ratio","views":[...],"warnings":[...]}:
 // its first four fields are a session's `camera` block.
 nlohmann::json calibration_to_json(const CameraCalibration& calibration);
 

@@ -9,6 +9,9 @@ std::string FusionOptions::check() const {
   if (!(min_reprojection_px > 0.0)) return "min_reprojection_px must be positive";
   if (!(huber_px > 0.0)) return "huber_px must be positive";
   if (!(ultrasound_grey >= 0.0)) return "ultrasound_grey must not be negative (0: measured)";
+  if (!(ultrasound_samples_per_independent == 0.0 || ultrasound_samples_per_independent >= 1.0)) {
+    return "ultrasound_samples_per_independent must be 0 (measured) or at least 1";
+  }
   if (!(ultrasound_smooth_grey > 0.0)) return "ultrasound_smooth_grey must be positive";
   if (!(roi_top >= 0.0 && roi_bottom >= 0.0 && roi_top + roi_bottom < 0.9)) {
     return "roi_top and roi_bottom must not be negative and must leave at least a tenth of the height";

@@ -20,6 +20,10 @@ struct FusionOptions {
   double huber_px = 1.5;
   // E_us: scale of the absolute intensity difference (Laplace, grey levels).
   double ultrasound_grey = 0.0;
+  // How many samples of the image term make one independent one (sample_correlation.h);
+  // the term's information is divided by it. 0: measured on the session; 1: every
+  // sample independent, as the thesis treats them (3-4x optimistic covariances).
+  double ultrasound_samples_per_independent = 0.0;
   // The absolute value is smoothed below this many grey levels so Levenberg-Marquardt
   // sees a differentiable cost.
   double ultrasound_smooth_grey = 2.0;
@@ -39,7 +43,8 @@ struct FusionOptions {
   // sigma (Mahalanobis, 6 DoF) of the camera-only covariance.
   double max_rms_increase = 0.25;
   double max_sigma = 3.0;
-  // The fused pose's covariance from the solver (ceres::Covariance).
+  // The fused pose's covariance: the solver's information, the previous pose's
+  // uncertainty carried over by the prior and the image term (pose_fusion.h).
   bool covariance = true;
 
   // The first bad field and why ("blur_sigma_px must be positive"), or "".

@@ -11,6 +11,7 @@
 #include "engine/fusion/fusion_costs.h"
 #include "engine/fusion/probe_motion.h"
 #include "engine/fusion/regularity_image.h"
+#include "engine/fusion/sample_correlation.h"
 #include "engine/slam/reprojection_cost.h"
 
 namespace skinmap {
@@ -27,6 +28,8 @@ double seconds_since(Clock::time_point start) { return std::chrono::duration<dou
 constexpr double kFallbackPriorMm = 0.05;
 constexpr double kFallbackPriorDeg = 0.1;
 constexpr double kFallbackUltrasoundGrey = 8.0;
+// As measured on simulated sweeps with the default blur and stride (3.7, fusion tests).
+constexpr double kFallbackSamplesPerIndependent = 4.0;
 constexpr int kUltrasoundPairsMeasured = 40;
 
 double rms_px(const Rigid3& camera_from_world, const SkinMap& map, const SlamFrame& frame, const Eigen::Matrix3d& K) {
@@ -41,35 +44,86 @@ Rigid3 image_from_world(const Rigid3& camera_from_world, const Rigid3& camera_fr
   return camera_from_image.inverse() * camera_from_world;
 }
 
-// The Laplace scale b of |I_i - I_{i-1}| at the camera-only poses (its maximum
-// likelihood estimate is the mean absolute difference): the median over evenly spaced
-// pairs of consecutive tracked frames.
-std::optional<double> measure_ultrasound_scale(const SlamResult& slam, UltrasoundFrameSource& ultrasound,
-                                               const UltrasoundGeometry& geometry, const FusionOptions& options) {
+struct UltrasoundNoise {
+  double scale = 0.0;                    // Laplace b, grey levels
+  double samples_per_independent = 1.0;  // sample_correlation.h
+};
+
+// At the camera-only poses, over evenly spaced pairs of consecutive tracked frames: the
+// Laplace scale b of |I_i - I_{i-1}| (its maximum likelihood estimate is the mean
+// absolute difference) and the differences' correlation between neighbouring samples,
+// each the median over the pairs.
+std::optional<UltrasoundNoise> measure_ultrasound_noise(const SlamResult& slam, UltrasoundFrameSource& ultrasound,
+                                                        const UltrasoundGeometry& geometry, const FusionOptions& options) {
   std::vector<std::size_t> pairs;
   for (std::size_t i = 1; i < slam.frames.size(); ++i) {
     if (slam.frames[i].tracked && slam.frames[i - 1].tracked) pairs.push_back(i);
   }
   if (pairs.empty()) return std::nullopt;
   const std::size_t step = std::max<std::size_t>(1, pairs.size() / kUltrasoundPairsMeasured);
-  std::vector<double> scores;
+  std::vector<double> scores, factors;
   for (std::size_t k = 0; k < pairs.size(); k += step) {
     const std::size_t i = pairs[k];
     const RegularityImage previous = smooth_ultrasound(ultrasound.ultrasound_frame(i - 1), options.blur_sigma_px);
     const RegularityImage current = smooth_ultrasound(ultrasound.ultrasound_frame(i), options.blur_sigma_px);
     const Rigid3 previous_from_current = image_from_world(slam.frames[i - 1].camera_from_world, geometry.camera_from_image) *
                                          image_from_world(slam.frames[i].camera_from_world, geometry.camera_from_image).inverse();
-    scores.push_back(regularity(previous, central_samples(current, geometry, options), previous_from_current, geometry,
-                                options.outside_grey).mean_abs_grey);
+    const std::vector<RegularitySample> samples = central_samples(current, geometry, options);
+    scores.push_back(regularity(previous, samples, previous_from_current, geometry, options.outside_grey).mean_abs_grey);
+    const int columns = central_columns(current, options);
+    if (columns > 0) {
+      const SampleCorrelation c =
+          sample_correlation(regularity_differences(previous, samples, previous_from_current, geometry), columns);
+      if (c.pairs > 0) factors.push_back(c.samples_per_independent);
+    }
   }
-  std::nth_element(scores.begin(), scores.begin() + static_cast<std::ptrdiff_t>(scores.size() / 2), scores.end());
-  return scores[scores.size() / 2];
+  const auto median = [](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+    return v[v.size() / 2];
+  };
+  UltrasoundNoise noise;
+  noise.scale = median(scores);
+  noise.samples_per_independent = factors.empty() ? 1.0 : median(factors);
+  return noise;
 }
 
 std::array<double, 6> difference(const std::array<double, 6>& a, const std::array<double, 6>& b) {
   std::array<double, 6> d{};
   for (std::size_t k = 0; k < 6; ++k) d[k] = a[k] - b[k];
   return d;
+}
+
+// J^T J of some residual blocks at the solution, robust losses applied (the
+// Gauss-Newton information ceres::Covariance would use).
+Matrix6 information(ceres::Problem& problem, const std::vector<ceres::ResidualBlockId>& blocks) {
+  if (blocks.empty()) return Matrix6::Zero();
+  ceres::Problem::EvaluateOptions evaluate;
+  evaluate.residual_blocks = blocks;
+  ceres::CRSMatrix crs;
+  problem.Evaluate(evaluate, nullptr, nullptr, nullptr, &crs);
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
+  for (int r = 0; r < crs.num_rows; ++r) {
+    for (int k = crs.rows[static_cast<std::size_t>(r)]; k < crs.rows[static_cast<std::size_t>(r) + 1]; ++k) {
+      J(r, crs.cols[static_cast<std::size_t>(k)]) = crs.values[static_cast<std::size_t>(k)];
+    }
+  }
+  return J.cols() == 6 ? Matrix6(J.transpose() * J) : Matrix6::Zero();
+}
+
+// Covariance of the fused pose x = argmin camera(x) + relative(x - x_prev) with x_prev
+// itself uncertain (C_prev): H^-1 (H + I_rel C_prev I_rel) H^-1, H = I_cam + I_rel. For
+// close poses a common change of both parameter vectors leaves the relative terms
+// unchanged, so x_prev's error enters as theirs. Without C_prev, H^-1.
+std::optional<Matrix6> fused_covariance(const Matrix6& camera, const Matrix6& relative,
+                                        const std::optional<Matrix6>& previous) {
+  const Matrix6 H = camera + relative;
+  const Eigen::LDLT<Matrix6> ldlt(H);
+  if (ldlt.info() != Eigen::Success || !ldlt.isPositive() || H.diagonal().minCoeff() <= 0.0) return std::nullopt;
+  const Matrix6 H_inverse = ldlt.solve(Matrix6::Identity());
+  Matrix6 C = previous ? Matrix6(H_inverse * (H + relative * *previous * relative) * H_inverse) : H_inverse;
+  C = 0.5 * (C + C.transpose());
+  if (!C.allFinite()) return std::nullopt;
+  return C;
 }
 
 struct FrameSolve {
@@ -81,6 +135,7 @@ struct FrameSolve {
 struct FramePriors {
   const RegularityImage* previous_image = nullptr;
   Rigid3 previous_camera_from_world;
+  std::optional<Matrix6> previous_covariance;
   std::optional<ProbeStep> predicted;
   double reprojection_sigma_px = 1.0;
 };
@@ -94,13 +149,16 @@ FrameSolve solve_frame(const SlamResult& slam, const SlamFrame& frame, const Reg
   problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   ceres::Problem problem(problem_options);
 
+  // The camera's terms fix the pose absolutely; the prior's and the image's only
+  // relative to the previous pose (whose own error they carry over).
+  std::vector<ceres::ResidualBlockId> camera_blocks, prior_blocks, image_blocks;
   const double inverse_px = 1.0 / priors.reprojection_sigma_px;
   ceres::HuberLoss huber(options.huber_px * inverse_px);
   for (std::size_t j = 0; j < frame.map_points.size(); ++j) {
     auto* cost = new fusion_detail::FixedPointReprojectionCost{slam.map.point(frame.map_points[j]).position,
                                                                  frame.pixels[j], K, inverse_px};
-    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<fusion_detail::FixedPointReprojectionCost, 2, 6>(cost),
-                             &huber, solve.camera.data());
+    camera_blocks.push_back(problem.AddResidualBlock(
+        new ceres::AutoDiffCostFunction<fusion_detail::FixedPointReprojectionCost, 2, 6>(cost), &huber, solve.camera.data()));
   }
 
   const Rigid3 previous_from_world = image_from_world(priors.previous_camera_from_world, geometry.camera_from_image);
@@ -111,14 +169,17 @@ FrameSolve solve_frame(const SlamResult& slam, const SlamFrame& frame, const Reg
                                                       priors.predicted->rotation,
                                                       1.0 / spreads.prior_translation_mm,
                                                       1.0 / (spreads.prior_rotation_deg * M_PI / 180.0)};
-    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<fusion_detail::MotionPriorCost, 6, 6>(cost), nullptr,
-                             solve.camera.data());
+    prior_blocks.push_back(problem.AddResidualBlock(
+        new ceres::AutoDiffCostFunction<fusion_detail::MotionPriorCost, 6, 6>(cost), nullptr, solve.camera.data()));
   }
 
   // |d| / b smoothed below `delta`: residual d / sqrt(delta b) under soft-L1 with scale
   // sqrt(delta / b) costs d^2 / (2 delta b) near 0 and |d| / b beyond delta.
   const double b = spreads.ultrasound_grey, delta = options.ultrasound_smooth_grey;
   ceres::SoftLOneLoss laplace(std::sqrt(delta / b));
+  // Each sample weighs 1 / samples_per_independent: correlated neighbours share one
+  // sample's information.
+  ceres::ScaledLoss weighted_laplace(&laplace, 1.0 / spreads.ultrasound_samples_per_independent, ceres::DO_NOT_TAKE_OWNERSHIP);
   const ceres::Grid2D<double> grid(priors.previous_image->grey.data(), 0, priors.previous_image->height, 0,
                                    priors.previous_image->width);
   const fusion_detail::Interpolator interpolator(grid);
@@ -135,8 +196,9 @@ FrameSolve solve_frame(const SlamResult& slam, const SlamFrame& frame, const Reg
                                                                priors.previous_image->height,
                                                                options.outside_grey,
                                                                1.0 / std::sqrt(delta * b)};
-    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<fusion_detail::UltrasoundRegularityCost, 1, 6>(cost),
-                             &laplace, solve.camera.data());
+    image_blocks.push_back(problem.AddResidualBlock(
+        new ceres::AutoDiffCostFunction<fusion_detail::UltrasoundRegularityCost, 1, 6>(cost), &weighted_laplace,
+        solve.camera.data()));
   }
 
   ceres::Solver::Options solver;
@@ -151,15 +213,10 @@ FrameSolve solve_frame(const SlamResult& slam, const SlamFrame& frame, const Reg
   solve.usable = summary.IsSolutionUsable() &&
                  std::all_of(solve.camera.begin(), solve.camera.end(), [](double v) { return std::isfinite(v); });
   if (solve.usable && options.covariance) {
-    ceres::Covariance::Options covariance_options;
-    covariance_options.algorithm_type = ceres::DENSE_SVD;
-    ceres::Covariance covariance(covariance_options);
-    const std::vector<std::pair<const double*, const double*>> blocks = {{solve.camera.data(), solve.camera.data()}};
-    if (covariance.Compute(blocks, &problem)) {
-      Eigen::Matrix<double, 6, 6, Eigen::RowMajor> c;
-      covariance.GetCovarianceBlock(solve.camera.data(), solve.camera.data(), c.data());
-      solve.covariance = c;
-    }
+    std::vector<ceres::ResidualBlockId> relative_blocks = prior_blocks;
+    relative_blocks.insert(relative_blocks.end(), image_blocks.begin(), image_blocks.end());
+    solve.covariance = fused_covariance(information(problem, camera_blocks), information(problem, relative_blocks),
+                                        priors.previous_covariance);
   }
   return solve;
 }
@@ -236,11 +293,19 @@ FusionResult fuse_poses(const SlamResult& slam, const std::vector<double>& times
                               : enough                        ? measured.rotation_deg
                                                               : kFallbackPriorDeg;
   result.measured_ultrasound = options.ultrasound_grey <= 0.0;
+  result.measured_correlation = options.ultrasound_samples_per_independent <= 0.0;
+  const std::optional<UltrasoundNoise> noise = result.measured_ultrasound || result.measured_correlation
+                                                   ? measure_ultrasound_noise(slam, ultrasound, geometry, options)
+                                                   : std::nullopt;
   if (options.ultrasound_grey > 0.0) {
     result.ultrasound_grey = options.ultrasound_grey;
   } else {
-    const std::optional<double> b = measure_ultrasound_scale(slam, ultrasound, geometry, options);
-    result.ultrasound_grey = b && *b >= 0.5 ? *b : kFallbackUltrasoundGrey;
+    result.ultrasound_grey = noise && noise->scale >= 0.5 ? noise->scale : kFallbackUltrasoundGrey;
+  }
+  if (options.ultrasound_samples_per_independent > 0.0) {
+    result.ultrasound_samples_per_independent = options.ultrasound_samples_per_independent;
+  } else {
+    result.ultrasound_samples_per_independent = noise ? noise->samples_per_independent : kFallbackSamplesPerIndependent;
   }
 
   progress.begin("fusion", static_cast<std::int64_t>(n));
@@ -263,6 +328,7 @@ FusionResult fuse_poses(const SlamResult& slam, const std::vector<double>& times
     FramePriors priors;
     priors.previous_image = &*previous_image;
     priors.previous_camera_from_world = result.frames[i - 1].camera_from_world;
+    priors.previous_covariance = result.frames[i - 1].covariance;
     priors.reprojection_sigma_px =
         options.reprojection_px > 0.0 ? options.reprojection_px : std::max(frame.rms_px, options.min_reprojection_px);
     if (i >= 2 && slam.frames[i - 2].tracked) {

@@ -37,7 +37,9 @@ const char* to_string(FusionOutcome outcome);
 struct FusedFrame {
   FusionOutcome outcome = FusionOutcome::kUntracked;
   Rigid3 camera_from_world;  // the pose used (fused, or camera-only where kept)
-  // Covariance of the pose used ([rotation (rad), translation], as SlamFrame's).
+  // Covariance of the pose used ([rotation (rad), translation], as SlamFrame's). A fused
+  // one counts the previous pose's uncertainty, which the prior and the image term
+  // carry over, and the image term's samples as only partly independent.
   std::optional<Eigen::Matrix<double, 6, 6>> covariance;
   double camera_rms_px = 0.0, fused_rms_px = 0.0;  // over the frame's correspondences
   double camera_us_grey = 0.0, fused_us_grey = 0.0;  // mean |difference| with the previous image
@@ -50,7 +52,8 @@ struct FusionResult {
   std::string skipped;  // why nothing was fused ("arbitrary scale"), or ""
   // The spreads used, and whether each was measured on the session.
   double prior_translation_mm = 0.0, prior_rotation_deg = 0.0, ultrasound_grey = 0.0;
-  bool measured_prior = false, measured_ultrasound = false;
+  double ultrasound_samples_per_independent = 1.0;
+  bool measured_prior = false, measured_ultrasound = false, measured_correlation = false;
   int fused = 0, kept = 0;
   double seconds = 0.0;  // whole fusion, including reading and smoothing ultrasound frames
 };

@@ -1,6 +1,7 @@
 #include "engine/fusion/regularity_image.h"
 
 #include <cmath>
+#include <limits>
 
 #include <ceres/cubic_interpolation.h>
 #include <opencv2/imgproc.hpp>
@@ -23,12 +24,29 @@ RegularityImage smooth_ultrasound(const cv::Mat& grey8, double blur_sigma_px) {
   return image;
 }
 
+namespace {
+
+struct Roi {
+  int c0, c1, r0, r1;
+};
+
+Roi central_roi(const RegularityImage& image, const FusionOptions& options) {
+  return {static_cast<int>(std::ceil(options.roi_sides * image.width)),
+          static_cast<int>(std::floor((1.0 - options.roi_sides) * image.width)),
+          static_cast<int>(std::ceil(options.roi_top * image.height)),
+          static_cast<int>(std::floor((1.0 - options.roi_bottom) * image.height))};
+}
+
+}  // namespace
+
+int central_columns(const RegularityImage& image, const FusionOptions& options) {
+  const Roi roi = central_roi(image, options);
+  return roi.c1 > roi.c0 ? (roi.c1 - roi.c0 + options.stride_px - 1) / options.stride_px : 0;
+}
+
 std::vector<RegularitySample> central_samples(const RegularityImage& image, const UltrasoundGeometry& geometry,
                                               const FusionOptions& options) {
-  const int c0 = static_cast<int>(std::ceil(options.roi_sides * image.width));
-  const int c1 = static_cast<int>(std::floor((1.0 - options.roi_sides) * image.width));
-  const int r0 = static_cast<int>(std::ceil(options.roi_top * image.height));
-  const int r1 = static_cast<int>(std::floor((1.0 - options.roi_bottom) * image.height));
+  const auto [c0, c1, r0, r1] = central_roi(image, options);
   std::vector<RegularitySample> samples;
   for (int r = r0; r < r1; r += options.stride_px) {
     for (int c = c0; c < c1; c += options.stride_px) {
@@ -63,6 +81,26 @@ RegularityScore regularity(const RegularityImage& previous, const std::vector<Re
   }
   score.mean_abs_grey = score.samples > 0 ? sum / score.samples : 0.0;
   return score;
+}
+
+std::vector<double> regularity_differences(const RegularityImage& previous, const std::vector<RegularitySample>& current,
+                                           const Rigid3& previous_from_current, const UltrasoundGeometry& geometry) {
+  const ceres::Grid2D<double> grid(previous.grey.data(), 0, previous.height, 0, previous.width);
+  const ceres::BiCubicInterpolator<ceres::Grid2D<double>> interpolator(grid);
+  std::vector<double> out;
+  out.reserve(current.size());
+  for (const RegularitySample& s : current) {
+    const Eigen::Vector3d p = previous_from_current * s.image_mm;
+    const double c = p.x() / geometry.spacing_x_mm, r = p.y() / geometry.spacing_y_mm;
+    if (!(c >= 0.0 && c <= previous.width - 1 && r >= 0.0 && r <= previous.height - 1)) {
+      out.push_back(std::numeric_limits<double>::quiet_NaN());
+      continue;
+    }
+    double value = 0.0;
+    interpolator.Evaluate(r, c, &value);
+    out.push_back(s.grey - value);
+  }
+  return out;
 }
 
 }  // namespace skinmap

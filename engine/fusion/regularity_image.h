@@ -34,6 +34,9 @@ struct RegularitySample {
 std::vector<RegularitySample> central_samples(const RegularityImage& image, const UltrasoundGeometry& geometry,
                                               const FusionOptions& options);
 
+// Samples per row of central_samples' grid (they come row by row).
+int central_columns(const RegularityImage& image, const FusionOptions& options);
+
 struct RegularityScore {
   double mean_abs_grey = 0.0;  // over all samples, outside ones counted as `outside_grey`
   int samples = 0;
@@ -44,5 +47,9 @@ struct RegularityScore {
 RegularityScore regularity(const RegularityImage& previous, const std::vector<RegularitySample>& current,
                            const Rigid3& previous_from_current, const UltrasoundGeometry& geometry,
                            double outside_grey);
+
+// Per sample, its grey minus the previous frame's there; NaN where it falls outside.
+std::vector<double> regularity_differences(const RegularityImage& previous, const std::vector<RegularitySample>& current,
+                                           const Rigid3& previous_from_current, const UltrasoundGeometry& geometry);
 
 }  // namespace skinmap

@@ -106,16 +106,17 @@ int run_camera(const CameraCalibrateOptions& options, const GlobalOptions& globa
   if (global.json) {
     print_json_line({{"type", "result"}, {"command", "calibrate camera"}, {"out", options.out},
                      {"rms_px", result.rms_px}, {"K", result.K}, {"distortion", result.distortion},
-                     {"distortion_model", result.distortion_model},
+                     {"distortion_model", result.distortion_model}, {"aspect_ratio", result.aspect_ratio},
                      {"warnings", result.warnings}});
   } else {
     const int found = static_cast<int>(std::count_if(result.views.begin(), result.views.end(),
                                                      [](const CalibrationView& v) { return v.found; }));
     std::printf("%s: fx %.2f fy %.2f cx %.2f cy %.2f (sd %.2f %.2f %.2f %.2f), k1 %.4f k2 %.4f k3 %.4f, RMS %.3f px over %d of "
-                "%zu views, coverage %.0f%%\ndistortion model: %s\n",
+                "%zu views, coverage %.0f%%\ndistortion model: %s\naspect ratio: %s\n",
                 options.out.c_str(), result.K[0], result.K[4], result.K[2], result.K[5], result.K_sd[0], result.K_sd[1],
                 result.K_sd[2], result.K_sd[3], result.distortion[0], result.distortion[1], result.distortion[4],
-                result.rms_px, found, result.views.size(), 100.0 * result.coverage, result.distortion_model.c_str());
+                result.rms_px, found, result.views.size(), 100.0 * result.coverage, result.distortion_model.c_str(),
+                result.aspect_ratio.c_str());
     for (const std::string& w : result.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
   }
   return kExitOk;
@@ -294,7 +295,15 @@ CommandRunner add_calibrate_command(CLI::App& app, const GlobalOptions& global) 
       "are a session's camera block; rms_px, coverage, per-view errors and warnings come with them.");
   camera->add_option("DIR", camera_options->dir, "Session folder or its calibration/ folder")->required();
   camera->add_option("--out", camera_options->out, "Where to write camera.json")->required();
-  camera->add_flag("--fix-aspect-ratio", camera_options->calibration.fix_aspect_ratio, "Constrain fx = fy");
+  const std::map<std::string, AspectRatio> ratios = {
+      {"auto", AspectRatio::kAuto}, {"free", AspectRatio::kFree}, {"fix", AspectRatio::kFixed}};
+  camera->add_option("--aspect-ratio", camera_options->calibration.aspect_ratio,
+                     "fx/fy: auto (fx = fy unless freeing them lowers the residual by over 3 sd), free, or fix "
+                     "(fx = fy; default auto)")
+      ->transform(CLI::CheckedTransformer(ratios, CLI::ignore_case));
+  camera->add_flag_callback("--fix-aspect-ratio",
+                            [camera_options] { camera_options->calibration.aspect_ratio = AspectRatio::kFixed; },
+                            "Same as --aspect-ratio fix");
   camera->add_flag("--zero-tangential", camera_options->calibration.zero_tangential, "Constrain p1 = p2 = 0");
   const std::map<std::string, DistortionTerm> terms = {
       {"auto", DistortionTerm::kAuto}, {"fit", DistortionTerm::kFit}, {"fix", DistortionTerm::kFix}};

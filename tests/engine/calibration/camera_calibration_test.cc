@@ -30,7 +30,7 @@ TEST(CameraCalibration, ReproducesOpenCVsReferenceOnItsChessboardViews) {
     names.push_back(name);
   }
   CameraCalibrationOptions options;
-  options.fix_aspect_ratio = true;  // the reference's flags = 2, k3 fitted
+  options.aspect_ratio = AspectRatio::kFixed;  // the reference's flags = 2, k3 fitted
   options.k3 = DistortionTerm::kFit;
   const CameraCalibration c = calibrate_camera(images, names, {9, 6, 25.0}, options, Progress::none());
   std::printf("[ measure ] fx %.3f fy %.3f cx %.3f cy %.3f k1 %.4f rms %.4f coverage %.2f\n", c.K[0], c.K[4], c.K[2],
@@ -91,13 +91,14 @@ namespace skinmap {
 namespace {
 
 // Our own simulator's checkerboard recording (only the checkerboard views are used).
-CameraCalibration calibrate_simulated_recording(bool cover_field, DistortionTerm k3, unsigned seed) {
+CameraCalibration calibrate_simulated_recording(bool cover_field, DistortionTerm k3, unsigned seed,
+                                                const CameraModel& camera = sim::simulated_camera()) {
   testing::TempDir dir;
   sim::CalibrationOptions recording;
   recording.checkerboard_cover_field = cover_field;
   recording.single_wall_views = 3;
-  sim::write_calibration_recordings(dir.path(), sim::simulated_camera(),
-                                    sim::simulated_camera_from_image(sim::UltrasoundLook{}), recording, seed);
+  sim::write_calibration_recordings(dir.path(), camera, sim::simulated_camera_from_image(sim::UltrasoundLook{}), recording,
+                                    seed);
   std::vector<cv::Mat> images;
   std::vector<std::string> names;
   for (int i = 0; i < recording.checkerboard_views; ++i) {
@@ -114,6 +115,7 @@ CameraCalibration calibrate_simulated_recording(bool cover_field, DistortionTerm
               cover_field ? "field-covering" : "central", seed, c.K[0], c.K[4], c.K[2], c.K[5], c.K_sd[0], c.K_sd[1],
               c.K_sd[2], c.K_sd[3], c.distortion[0], c.distortion[1], c.distortion[4], c.rms_px, c.coverage,
               c.distortion_model.c_str());
+  std::printf("[ measure ]   %s\n", c.aspect_ratio.c_str());
   return c;
 }
 
@@ -139,6 +141,22 @@ TEST(CameraCalibration, AFieldCoveringRecordingGivesTheFocalLengthWithinAThirdOf
     EXPECT_LT(c.rms_px, 0.1);
     EXPECT_FALSE(warns_about_coverage(c));
   }
+}
+
+// The simulator's pixels are square: fx = fy is held, with the test's figure in the
+// output. A sensor with pixels 1% taller than wide is not forced square.
+TEST(CameraCalibration, HoldsSquarePixelsUnlessTheDataShowOtherwise) {
+  const CameraCalibration square = calibrate_simulated_recording(true, DistortionTerm::kAuto, 1);
+  EXPECT_TRUE(square.square_pixels);
+  EXPECT_EQ(square.K[0], square.K[4]);
+  EXPECT_NE(square.aspect_ratio.find("fx = fy held: the free fit's fy/fx"), std::string::npos) << square.aspect_ratio;
+  EXPECT_NEAR(square.K[0], 617.0, 0.002 * 617.0);
+  const CameraModel tall = CameraModel::from_k({617.0, 0.0, 320.0, 0.0, 623.17, 240.0, 0.0, 0.0, 1.0}, {-0.05, 0.0, 0.0, 0.0, 0.0},
+                                               640, 480);
+  const CameraCalibration c = calibrate_simulated_recording(true, DistortionTerm::kAuto, 1, tall);
+  EXPECT_FALSE(c.square_pixels);
+  EXPECT_NE(c.aspect_ratio.find("fx, fy free"), std::string::npos) << c.aspect_ratio;
+  EXPECT_NEAR(c.K[4] / c.K[0], 623.17 / 617.0, 0.001);
 }
 
 // A hurried recording near the image centre: warned about, and k3, which ~35% coverage

@@ -7,7 +7,10 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "engine/calibration/board_pose.h"
+#include "engine/calibration/camera_calibration.h"
 #include "engine/calibration/single_wall_measurement.h"
+#include "engine/core/progress.h"
 #include "engine/core/error.h"
 #include "engine/geometry/rotation.h"
 #include "engine/simulation/simulator.h"
@@ -117,6 +120,60 @@ TEST(UltrasoundCalibration, SimulatedRecordingIsCalibratedWithinItsStatedUncerta
   EXPECT_LT(deg, 3.0 * sd_deg);
   EXPECT_LT(mm, 3.0 * std::sqrt(c.covariance[21] + c.covariance[28] + c.covariance[35]));
   EXPECT_LT(c.rms_mm, 0.1);
+
+  // A view's pose from its corners alone is the one measured from its image.
+  ASSERT_EQ(views[0].corners_px.size(), 54u);
+  const std::optional<BoardPose> again = board_pose_from_corners(views[0].corners_px, camera, board);
+  ASSERT_TRUE(again);
+  EXPECT_LT(translation_distance(again->camera_from_board.inverse(), views[0].pattern_from_camera), 1e-9);
+  EXPECT_THROW(board_pose_from_corners({Eigen::Vector2d(1, 1)}, camera, board), Error);
+}
+
+// The whole chain on one simulated recording: `calibrate camera` on its checkerboard
+// views, then the single-wall views measured and solved with those intrinsics. With
+// fx = fy held (the data do not support a different ratio) the target holds; the
+// same views re-posed under the free fit's fy/fx show why it matters.
+TEST(UltrasoundCalibration, CalibratedIntrinsicsReachTheTargetWithSquarePixelsHeld) {
+  testing::TempDir dir;
+  sim::CalibrationOptions o;
+  sim::write_calibration_recordings(dir.path(), sim::simulated_camera(), rig(), o, 3);
+  std::vector<cv::Mat> boards;
+  std::vector<std::string> names;
+  const auto name6 = [](int i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "%06d.png", i);
+    return std::string(name);
+  };
+  for (int i = 0; i < o.checkerboard_views; ++i) {
+    boards.push_back(cv::imread((dir / "calibration/checkerboard" / name6(i)).string(), cv::IMREAD_GRAYSCALE));
+    names.push_back(name6(i));
+  }
+  const CheckerboardSpec board;
+  const auto solve_with = [&](AspectRatio aspect) {
+    CameraCalibrationOptions options;
+    options.aspect_ratio = aspect;
+    const CameraCalibration k = calibrate_camera(boards, names, board, options, Progress::none());
+    const CameraModel camera = CameraModel::from_k(std::vector<double>(k.K.begin(), k.K.end()),
+                                                   std::vector<double>(k.distortion.begin(), k.distortion.end()), k.width, k.height);
+    std::vector<SingleWallView> views;
+    for (int i = 0; i < o.single_wall_views; ++i) {
+      const fs::path base = dir / "calibration/single-wall";
+      views.push_back(measure_single_wall_view(name6(i), cv::imread((base / "camera" / name6(i)).string(), cv::IMREAD_GRAYSCALE),
+                                               cv::imread((base / "ultrasound" / name6(i)).string(), cv::IMREAD_GRAYSCALE),
+                                               camera, board, {})
+                          .view);
+    }
+    const UltrasoundCalibration c = calibrate_single_wall(views, kSpacing, kDepth, {}, &camera, &board);
+    const double deg = rotation_distance_deg(c.camera_from_image, rig()), mm = translation_distance(c.camera_from_image, rig());
+    std::printf("[ measure ] %s: fx %.2f fy %.2f cx %.2f cy %.2f; error %.3f deg %.3f mm; %s\n",
+                aspect == AspectRatio::kAuto ? "auto" : "free", k.K[0], k.K[4], k.K[2], k.K[5], deg, mm, k.aspect_ratio.c_str());
+    return std::make_pair(deg, mm);
+  };
+  const auto [deg, mm] = solve_with(AspectRatio::kAuto);
+  EXPECT_LT(deg, 0.3);
+  EXPECT_LT(mm, 0.3);
+  const auto [free_deg, free_mm] = solve_with(AspectRatio::kFree);
+  EXPECT_GT(free_deg, deg);
 }
 
 }  // namespace

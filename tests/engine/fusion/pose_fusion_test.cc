@@ -9,6 +9,7 @@
 #include "engine/fusion/regularity_image.h"
 #include "engine/simulation/simulator.h"
 #include "engine/slam/pose_refinement.h"
+#include "engine/slam/reprojection_cost.h"
 
 namespace skinmap {
 namespace {
@@ -39,11 +40,11 @@ class SceneUltrasound : public UltrasoundFrameSource {
 };
 
 struct Fixture {
-  sim::SimulatedScene scene{short_sweep()};
+  sim::SimulatedScene scene;
   SceneUltrasound ultrasound{scene};
   UltrasoundGeometry geometry{0.1, 0.1, scene.camera_from_image()};
   std::vector<double> times;
-  Fixture() {
+  explicit Fixture(const sim::SimulationOptions& options = short_sweep()) : scene(options) {
     for (std::size_t i = 0; i < scene.frame_count(); ++i) times.push_back(scene.time(i));
   }
   Rigid3 true_camera_from_world(std::size_t i) const { return scene.world_from_camera(i).inverse(); }
@@ -54,9 +55,9 @@ struct Fixture {
 
 // Skin points 20-35 mm in front of each camera at `seen_from[i]`, observed with
 // `pixel_noise` px; each frame's pose is refined against them, as SLAM's final pass.
-SlamResult camera_only(const Fixture& f, const std::vector<Rigid3>& seen_from, double pixel_noise) {
+SlamResult camera_only(const Fixture& f, const std::vector<Rigid3>& seen_from, double pixel_noise, unsigned seed = 7) {
   const Eigen::Matrix3d K = f.scene.camera().K();
-  std::mt19937 rng(7);
+  std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(40.0, 600.0), v(40.0, 440.0), depth(20.0, 35.0);
   std::normal_distribution<double> noise(0.0, pixel_noise);
   SlamResult slam;
@@ -191,7 +192,7 @@ TEST(PoseFusion, UltrasoundPullsAnAxiallyWrongCameraTowardsTheTruthWhenTheCamera
   }
   const SlamResult slam = camera_only(f, seen, 0.3);
   FusionOptions weak_camera;
-  weak_camera.reprojection_px = 3.0;
+  weak_camera.reprojection_px = 6.0;
   weak_camera.max_sigma = 1e9;
   weak_camera.max_rms_increase = 1e9;
   const FusionResult fused =
@@ -208,6 +209,73 @@ TEST(PoseFusion, UltrasoundPullsAnAxiallyWrongCameraTowardsTheTruthWhenTheCamera
       fuse_poses(slam, f.times, f.ultrasound, f.geometry, f.scene.camera().K(), FusionOptions{}, Progress::none());
   EXPECT_NE(guarded.frames[10].outcome, FusionOutcome::kFused);
   EXPECT_EQ(translation_distance(guarded.frames[10].camera_from_world, slam.frames[10].camera_from_world), 0.0);
+}
+
+// Predicted against actual: over the fused frames of sweeps seen by a noisy camera
+// (1 px on 80 points, so that the ultrasound term carries weight), the RMS of each
+// pose parameter's error over the RMS of its predicted sd, and the mean Mahalanobis
+// distance squared (6 when the covariance is right).
+struct CovarianceCheck {
+  std::array<double, 6> ratio{};  // actual / predicted, [rotation x y z, translation x y z]
+  double mean_chi2 = 0.0;
+  double samples_per_independent = 0.0;  // as measured, mean over the sweeps
+  int frames = 0;
+};
+
+CovarianceCheck check_fused_covariance(const FusionOptions& options) {
+  CovarianceCheck out;
+  std::array<double, 6> error2{}, predicted2{};
+  for (const unsigned seed : {3u, 4u}) {
+    sim::SimulationOptions o = short_sweep();
+    o.seed = seed;
+    o.path.length_mm = 14.0;
+    Fixture f(o);
+    const SlamResult slam = camera_only(f, true_poses(f), 1.0, seed);
+    const FusionResult fused = fuse_poses(slam, f.times, f.ultrasound, f.geometry, f.scene.camera().K(), options, Progress::none());
+    std::printf("[ measure ] seed %u: spreads %.4f mm %.4f deg %.2f grey, %.2f samples per independent one\n", seed,
+                fused.prior_translation_mm, fused.prior_rotation_deg, fused.ultrasound_grey, fused.ultrasound_samples_per_independent);
+    out.samples_per_independent += 0.5 * fused.ultrasound_samples_per_independent;
+    for (std::size_t i = 0; i < fused.frames.size(); ++i) {
+      const FusedFrame& frame = fused.frames[i];
+      if (frame.outcome != FusionOutcome::kFused || !frame.covariance) continue;
+      const std::array<double, 6> a = slam_detail::camera_parameters(frame.camera_from_world);
+      const std::array<double, 6> b = slam_detail::camera_parameters(f.true_camera_from_world(i));
+      Eigen::Matrix<double, 6, 1> e;
+      for (int k = 0; k < 6; ++k) e[k] = a[static_cast<std::size_t>(k)] - b[static_cast<std::size_t>(k)];
+      out.mean_chi2 += e.dot(frame.covariance->ldlt().solve(e));
+      for (std::size_t k = 0; k < 6; ++k) {
+        error2[k] += e[static_cast<Eigen::Index>(k)] * e[static_cast<Eigen::Index>(k)];
+        predicted2[k] += (*frame.covariance)(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(k));
+      }
+      ++out.frames;
+    }
+  }
+  for (std::size_t k = 0; k < 6; ++k) out.ratio[k] = std::sqrt(error2[k] / predicted2[k]);
+  out.mean_chi2 /= std::max(1, out.frames);
+  std::printf("[ measure ] %d fused frames: actual / predicted sd rotation %.2f %.2f %.2f translation %.2f %.2f %.2f; "
+              "mean chi2 %.2f (6 expected)\n",
+              out.frames, out.ratio[0], out.ratio[1], out.ratio[2], out.ratio[3], out.ratio[4], out.ratio[5], out.mean_chi2);
+  return out;
+}
+
+// Counting the previous pose's uncertainty and the image samples' correlation (the
+// thesis' independent samples with the previous pose taken as exact were 18x optimistic
+// about the in-plane rotation, mean chi2 ~13800). Still optimistic about the in-plane
+// rotation (~3.8x) and the rotation about the axial axis (~2.1x): the differences
+// between slices hold anatomy, not only speckle, which no noise level captures.
+TEST(PoseFusion, FusedCovarianceCountsThePreviousPoseAndCorrelatedSamples) {
+  FusionOptions options;
+  options.max_sigma = 1e9;  // every frame fused, so that each one is checked
+  options.max_rms_increase = 1e9;
+  const CovarianceCheck c = check_fused_covariance(options);
+  ASSERT_GT(c.frames, 40);
+  for (std::size_t k = 0; k < 6; ++k) {
+    EXPECT_GT(c.ratio[k], 1.0 / 1.5) << k;
+    EXPECT_LT(c.ratio[k], k < 3 ? 4.5 : 2.0) << k;
+  }
+  EXPECT_LT(c.mean_chi2, 30.0);
+  EXPECT_GT(c.samples_per_independent, 2.0);
+  EXPECT_LT(c.samples_per_independent, 8.0);
 }
 
 TEST(PoseFusion, LeavesArbitraryScalePosesAloneAndRefusesMismatchedInput) {
