@@ -7,6 +7,8 @@
 // and a dark tone.
 //
 // Usage: bench_frontend [--session DIR] [--frames N] [--length-mm L] [--results DIR]
+//   tuning runs: [--tones 0 (no simulated sessions)] [--designs 134 (their numbers; the
+//   first is always run, it is the accuracy reference)] [--cell-px N] [--min-per-cell N]
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -18,6 +20,7 @@
 
 #include "bench/harness/bench_report.h"
 #include "engine/features/feature_track_front_end.h"
+#include "engine/features/thread_cpu_clock.h"
 #include "engine/io/session_bundle.h"
 #include "engine/planar/planar_tracker.h"
 #include "engine/simulation/simulator.h"
@@ -26,9 +29,13 @@ namespace {
 
 namespace fs = std::filesystem;
 using namespace skinmap;
-using Clock = std::chrono::steady_clock;
+// Stage times are the thread's CPU time: the machine is shared, and the budget is one
+// core's work. Wall-clock time per frame is reported too.
+using Clock = ThreadCpuClock;
+using Wall = std::chrono::steady_clock;
 
 double ms_since(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
+double ms_since(Wall::time_point t) { return std::chrono::duration<double, std::milli>(Wall::now() - t).count(); }
 
 // One natural-skin session held in memory, with its true image poses.
 struct BenchSession {
@@ -77,9 +84,10 @@ BenchSession simulate_tone(int tone, double length_mm) {
 
 // Per-frame stage times of one design.
 struct FrameTimes {
-  std::vector<double> grey, clahe, features, matching, total;
+  std::vector<double> grey, clahe, features, matching, total, wall;
   std::vector<bool> keyframe;
-  void add(double g, double c, double f, double m, bool key) {
+  void add(double g, double c, double f, double m, bool key, double wall_ms) {
+    wall.push_back(wall_ms);
     grey.push_back(g);
     clahe.push_back(c);
     features.push_back(f);
@@ -105,6 +113,7 @@ FrameTimes time_naive(const std::vector<cv::Mat>& frames) {
   FrameTimes t;
   cv::Mat previous;
   for (const cv::Mat& frame : frames) {
+    const auto wall = Wall::now();
     auto start = Clock::now();
     cv::Mat grey, descriptors;
     std::vector<cv::KeyPoint> keypoints;
@@ -118,7 +127,7 @@ FrameTimes time_naive(const std::vector<cv::Mat>& frames) {
       std::vector<std::vector<cv::DMatch>> knn;
       cv::BFMatcher(cv::NORM_L2).knnMatch(previous, descriptors, knn, 2);
     }
-    t.add(g, 0.0, f, ms_since(start), true);
+    t.add(g, 0.0, f, ms_since(start), true, ms_since(wall));
     previous = descriptors;
   }
   return t;
@@ -129,6 +138,7 @@ FrameTimes time_sift(const std::vector<cv::Mat>& frames, const CameraModel& came
   FrameTimes t;
   FrameFeatures previous;
   for (std::size_t i = 0; i < frames.size(); ++i) {
+    const auto wall = Wall::now();
     auto start = Clock::now();
     const cv::Mat grey = to_grey(frames[i], options.grey);
     const double g = ms_since(start);
@@ -140,7 +150,7 @@ FrameTimes time_sift(const std::vector<cv::Mat>& frames, const CameraModel& came
     const double f = ms_since(start);
     start = Clock::now();
     if (i > 0) match_descriptors(previous.descriptors, features.descriptors, MatchOptions{});
-    t.add(g, c, f, ms_since(start), true);
+    t.add(g, c, f, ms_since(start), true, ms_since(wall));
     previous = std::move(features);
   }
   return t;
@@ -149,17 +159,19 @@ FrameTimes time_sift(const std::vector<cv::Mat>& frames, const CameraModel& came
 // Features = flow + keyframe SIFT; matching = keyframe association and re-linking,
 // keypoint undistortion, and the correspondences by track id a consumer takes.
 FrameTimes time_klt(const std::vector<cv::Mat>& frames, const CameraModel& camera, const FeatureOptions& options,
-                    const FeatureTrackOptions& tracking, double& mean_tracks) {
+                    const FeatureTrackOptions& tracking, double& mean_tracks, std::vector<double>& keyframe_areas) {
   FeatureTrackFrontEnd front_end(options, tracking, camera);
   FrameTimes t;
   std::vector<std::int64_t> previous;
   mean_tracks = 0.0;
   for (const cv::Mat& frame : frames) {
+    const auto wall = Wall::now();
     TrackedFeatures f = front_end.next(frame);
     const auto start = Clock::now();
     if (!previous.empty()) match_track_ids(previous, f.track_ids);
-    t.add(f.grey_ms, f.clahe_ms, f.flow_ms + f.sift_ms, f.association_ms + ms_since(start), f.keyframe);
+    t.add(f.grey_ms, f.clahe_ms, f.flow_ms + f.sift_ms, f.association_ms + ms_since(start), f.keyframe, ms_since(wall));
     mean_tracks += static_cast<double>(f.track_ids.size()) / static_cast<double>(frames.size());
+    if (f.keyframe) keyframe_areas.push_back(f.sift_area);
     previous = std::move(f.track_ids);
   }
   return t;
@@ -202,6 +214,7 @@ struct Design {
   std::string name;
   double sift_scale;
   bool klt;
+  bool uncovered_only;  // keyframe SIFT only where tracks are missing
 };
 
 }  // namespace
@@ -211,22 +224,30 @@ int main(int argc, char** argv) {
   fs::path results = bench::default_results_dir();
   std::size_t timed_frames = 40;
   double length_mm = 20.0;
+  int tones = 1;
+  UncoveredRegionOptions uncovered;
+  std::string design_filter;  // design numbers to run, e.g. "134" (default: all)
   for (int i = 1; i + 1 < argc; i += 2) {
     if (std::strcmp(argv[i], "--session") == 0) session = argv[i + 1];
     else if (std::strcmp(argv[i], "--results") == 0) results = argv[i + 1];
     else if (std::strcmp(argv[i], "--frames") == 0) timed_frames = static_cast<std::size_t>(std::atoi(argv[i + 1]));
     else if (std::strcmp(argv[i], "--length-mm") == 0) length_mm = std::atof(argv[i + 1]);
+    else if (std::strcmp(argv[i], "--tones") == 0) tones = std::atoi(argv[i + 1]);
+    else if (std::strcmp(argv[i], "--cell-px") == 0) uncovered.cell_px = std::atoi(argv[i + 1]);
+    else if (std::strcmp(argv[i], "--min-per-cell") == 0) uncovered.min_tracks_per_cell = std::atoi(argv[i + 1]);
+    else if (std::strcmp(argv[i], "--designs") == 0) design_filter = argv[i + 1];
   }
   cv::setNumThreads(1);  // the target is per core
 
   std::vector<BenchSession> sessions;
   if (fs::exists(session)) sessions.push_back(load_bundle(session));
-  for (const int tone : {1, 4}) sessions.push_back(simulate_tone(tone, length_mm));
+  for (const int tone : {1, 4})
+    if (tones != 0) sessions.push_back(simulate_tone(tone, length_mm));
 
   bench::BenchReport report(
       "frontend_speed",
-      "Per-frame tracking front end on natural skin, 640x480, one thread (ms per frame: mean, 95th percentile, worst; "
-      "keyframe frames included), and the planar tracking error each design gives on the same session against the "
+      "Per-frame tracking front end on natural skin, 640x480, one thread (ms of the thread's CPU time per frame: "
+      "mean, 95th percentile, worst; keyframe frames included; wall-clock means too), and the planar tracking error each design gives on the same session against the "
       "full-SIFT front end of the same run. Target: 30 fps (33 ms) without losing accuracy. The machine is shared "
       "and was loaded by other builds.");
   report.set_parameter("frames_timed_per_session", timed_frames);
@@ -235,11 +256,11 @@ int main(int argc, char** argv) {
   for (const auto& s : sessions) names += (names.empty() ? "" : ", ") + s.name;
   report.set_parameter("sessions", names);
 
-  const FeatureTrackOptions tracking;
-  const std::vector<Design> designs = {{"full SIFT every frame", 1.0, false},
-                                       {"SIFT at half resolution", 0.5, false},
-                                       {"KLT between full SIFT keyframes", 1.0, true},
-                                       {"KLT between half-resolution SIFT keyframes", 0.5, true}};
+  const std::vector<Design> designs = {{"full SIFT every frame", 1.0, false, false},
+                                       {"SIFT at half resolution", 0.5, false, false},
+                                       {"KLT between full SIFT keyframes", 1.0, true, false},
+                                       {"KLT, keyframe SIFT only where tracks are missing", 1.0, true, true},
+                                       {"KLT between half-resolution SIFT keyframes", 0.5, true, false}};
   for (const BenchSession& s : sessions) {
     const std::vector<cv::Mat> frames(s.frames.begin(), s.frames.begin() + static_cast<std::ptrdiff_t>(std::min(timed_frames, s.frames.size())));
     const std::string prefix = s.name + ": ";
@@ -247,15 +268,25 @@ int main(int argc, char** argv) {
     const FrameTimes naive = time_naive(frames);
     report.add({baseline_name, mean(naive.total), "ms/frame", "", "OpenCV grey + full SIFT + brute-force kNN"});
     report.add({prefix + "naive pipeline (baseline): frames per second", 1000.0 / mean(naive.total), "fps", "", ""});
+    report.add({prefix + "naive pipeline (baseline): wall-clock mean", mean(naive.wall), "ms/frame", "",
+                "elapsed time, including waits for a core on the shared machine"});
     std::printf("%-22s %-44s mean %6.1f ms (%5.1f fps)\n", s.name.c_str(), "naive pipeline (baseline)", mean(naive.total),
                 1000.0 / mean(naive.total));
     Accuracy reference;
     for (const Design& d : designs) {
+      const char number = static_cast<char>('1' + (&d - designs.data()));
+      if (&d != &designs.front() && !design_filter.empty() && design_filter.find(number) == std::string::npos) continue;
       FeatureOptions options;
       options.sift.image_scale = d.sift_scale;
+      FeatureTrackOptions tracking;
+      tracking.keyframe_uncovered_only = d.uncovered_only;
+      tracking.uncovered = uncovered;
       double tracks = 0.0;
-      const FrameTimes t = d.klt ? time_klt(frames, s.camera, options, tracking, tracks) : time_sift(frames, s.camera, options);
-      const Accuracy a = planar_accuracy(s, options, d.klt ? PlanarFrontEnd::kKlt : PlanarFrontEnd::kSift, tracking);
+      std::vector<double> areas;
+      const FrameTimes t =
+          d.klt ? time_klt(frames, s.camera, options, tracking, tracks, areas) : time_sift(frames, s.camera, options);
+      const Accuracy a =
+          planar_accuracy(s, options, d.klt ? PlanarFrontEnd::kKlt : PlanarFrontEnd::kSift, tracking);
       if (&d == &designs.front()) reference = a;
       std::vector<double> key_totals;
       for (std::size_t i = 0; i < t.total.size(); ++i)
@@ -269,11 +300,21 @@ int main(int argc, char** argv) {
       report.add_with_ratio({n + "mean", mean(t.total), "ms/frame", baseline_name, ""});
       report.add({n + "95th percentile", percentile(t.total, 0.95), "ms/frame", "", ""});
       report.add({n + "worst frame", percentile(t.total, 1.0), "ms/frame", "", ""});
+      const std::vector<double> after_first(t.total.begin() + 1, t.total.end());
+      report.add({n + "worst frame after the first", percentile(after_first, 1.0), "ms/frame", "",
+                  "the first frame is a whole-image SIFT for every design"});
       report.add({n + "frames per second (mean)", 1000.0 / mean(t.total), "fps", "", ""});
+      report.add({n + "wall-clock mean", mean(t.wall), "ms/frame", "",
+                  "elapsed time, including waits for a core on the shared machine"});
+      report.add({n + "wall-clock worst frame after the first", percentile({t.wall.begin() + 1, t.wall.end()}, 1.0),
+                  "ms/frame", "", ""});
       if (d.klt) {
         report.add({n + "keyframe frames: mean", mean(key_totals), "ms/frame", "",
                     std::to_string(key_totals.size()) + " keyframes of " + std::to_string(t.total.size()) + " frames"});
         report.add({n + "tracks per frame", tracks, "tracks", "", ""});
+        const std::vector<double> later_areas(areas.begin() + (areas.empty() ? 0 : 1), areas.end());
+        report.add({n + "keyframe SIFT area after the first", mean(later_areas), "fraction of the image", "",
+                    "mean over " + std::to_string(later_areas.size()) + " keyframes"});
       }
       report.add({n + "planar tracking mean error", a.mean_mm, "mm", "",
                   "image poses relative to the first, against ground truth; " + std::to_string(a.tracked) + " of " +
@@ -282,10 +323,11 @@ int main(int argc, char** argv) {
       report.add({n + "planar mean error minus full SIFT's", a.mean_mm - reference.mean_mm, "mm", "",
                   "negative: more accurate than the full-SIFT front end"});
       std::printf("%-22s %-44s grey %.1f clahe %.1f feat %.1f match %.1f | mean %6.1f p95 %6.1f max %6.1f ms (%5.1f fps)"
-                  "%s | planar mean %.3f max %.3f mm, %d/%zu tracked, %d SIFT frames\n",
+                  "%s worst-after-first %.1f wall %.1f | planar mean %.3f max %.3f mm, %d/%zu tracked, %d SIFT frames\n",
                   s.name.c_str(), d.name.c_str(), mean(t.grey), mean(t.clahe), mean(t.features), mean(t.matching),
                   mean(t.total), percentile(t.total, 0.95), percentile(t.total, 1.0), 1000.0 / mean(t.total),
-                  d.klt ? (" key " + std::to_string(mean(key_totals)).substr(0, 5) + " ms").c_str() : "", a.mean_mm,
+                  d.klt ? (" key " + std::to_string(mean(key_totals)).substr(0, 5) + " ms").c_str() : "",
+                  percentile(after_first, 1.0), mean(t.wall), a.mean_mm,
                   a.max_mm, a.tracked, s.frames.size(), a.keyframes);
       std::fflush(stdout);
     }

@@ -8,11 +8,13 @@
 #include <opencv2/video/tracking.hpp>
 
 #include "engine/core/error.h"
+#include "engine/features/region_sift.h"
+#include "engine/features/thread_cpu_clock.h"
 
 namespace skinmap {
 namespace {
 
-using Clock = std::chrono::steady_clock;
+using Clock = ThreadCpuClock;
 
 double ms_since(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
@@ -102,6 +104,8 @@ std::string FeatureTrackOptions::check() const {
   if (!(min_track_distance_px >= 0.0)) return "min_track_distance_px must be 0 or positive";
   if (max_tracks < 0) return "max_tracks must be 0 (no limit) or positive";
   if (max_tracks > 0 && max_tracks < min_tracks) return "max_tracks must be 0 or at least min_tracks";
+  if (std::string bad = uncovered.check(); !bad.empty()) return "uncovered." + bad;
+  if (uncovered_margin_px < 0 || uncovered_margin_px > 200) return "uncovered_margin_px must be in [0, 200]";
   if (std::string bad = relink.check(); !bad.empty()) return "relink." + bad;
   return {};
 }
@@ -120,6 +124,8 @@ void FeatureTrackFrontEnd::reset() {
   frames_since_keyframe_ = 0;
   keyframe_tracks_ = 0;
   keyframe_coverage_ = 0.0;
+  keyframe_cells_.clear();
+  keyframe_positions_.clear();
 }
 
 TrackedFeatures FeatureTrackFrontEnd::next(const cv::Mat& frame) {
@@ -199,7 +205,19 @@ void FeatureTrackFrontEnd::add_keyframe_points(const cv::Mat& prepared, bool rel
   out.keyframe = true;
   frames_since_keyframe_ = 0;
   auto start = Clock::now();
-  const FrameFeatures sift = extractor_.extract_prepared(prepared);
+  FrameFeatures sift;
+  if (tracking_.keyframe_uncovered_only && !relink && !out.features.keypoints.empty()) {
+    std::vector<cv::Point2f> tracks;
+    tracks.reserve(out.features.size());
+    for (const cv::KeyPoint& k : out.features.keypoints) tracks.push_back(k.pt);
+    const std::vector<cv::Rect> regions = search_regions(tracks, out.track_ids, prepared.size());
+    out.sift_area = area_fraction(regions, prepared.size());
+    sift = sift_in_regions(prepared, regions, extractor_.options().sift, extractor_.options().border_px,
+                           tracking_.uncovered_margin_px);
+  } else {
+    sift = extractor_.extract_prepared(prepared);
+    out.sift_area = 1.0;
+  }
   out.sift_ms = ms_since(start);
 
   start = Clock::now();
@@ -250,8 +268,36 @@ void FeatureTrackFrontEnd::add_keyframe_points(const cv::Mat& prepared, bool rel
   }
   out.features.descriptors = descriptors;
   keyframe_tracks_ = static_cast<int>(out.track_ids.size());
+  std::vector<cv::Point2f> positions;
+  positions.reserve(out.features.size());
+  keyframe_positions_.clear();
+  for (std::size_t i = 0; i < out.features.size(); ++i) {
+    positions.push_back(out.features.keypoints[i].pt);
+    keyframe_positions_.emplace(out.track_ids[i], out.features.keypoints[i].pt);
+  }
+  keyframe_cells_ = cell_counts(positions, size, tracking_.uncovered);
   keyframe_coverage_ = grid_coverage(out.features.keypoints, size, gx, gy);
   out.association_ms = ms_since(start);
+}
+
+std::vector<cv::Rect> FeatureTrackFrontEnd::search_regions(const std::vector<cv::Point2f>& tracks,
+                                                           const std::vector<std::int64_t>& ids, cv::Size image) const {
+  // The view's motion since the last keyframe: the median displacement of the tracks
+  // both hold (robust to the few the flow got wrong).
+  std::vector<float> dx, dy;
+  for (std::size_t i = 0; i < tracks.size(); ++i) {
+    if (const auto it = keyframe_positions_.find(ids[i]); it != keyframe_positions_.end()) {
+      dx.push_back(tracks[i].x - it->second.x);
+      dy.push_back(tracks[i].y - it->second.y);
+    }
+  }
+  constexpr std::size_t kMinShared = 8;
+  if (dx.size() < kMinShared) return uncovered_regions(tracks, image, tracking_.uncovered);
+  const auto median = [](std::vector<float>& v) {
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+    return v[v.size() / 2];
+  };
+  return uncovered_regions(tracks, image, keyframe_cells_, cv::Point2f(median(dx), median(dy)), tracking_.uncovered);
 }
 
 std::vector<cv::DMatch> match_track_ids(const std::vector<std::int64_t>& from, const std::vector<std::int64_t>& to) {

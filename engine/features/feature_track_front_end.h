@@ -9,8 +9,9 @@
 // can still match descriptors when tracks were lost. A forward-backward check drops
 // points that flow does not follow both ways (occlusion, glare, leaving the view).
 // A new keyframe is taken every `keyframe_interval` frames, or sooner when the tracks
-// thin out or stop covering the image; its SIFT points start new tracks where none
-// survive. When tracking is lost (a jump), the keyframe's descriptors are matched to
+// thin out or stop covering the image; its SIFT searches only where tracks no longer
+// cover the image (a few percent of a full-image SIFT's time on a steady sweep) and
+// its points start new tracks where none survive. When tracking is lost (a jump), the keyframe's descriptors are matched to
 // the previous frame's tracks so the ids carry on.
 //
 // Not thread-safe: one front end follows one frame sequence.
@@ -18,6 +19,7 @@
 
 #include <cstdint>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include <opencv2/core/mat.hpp>
@@ -26,6 +28,7 @@
 #include "engine/features/descriptor_matching.h"
 #include "engine/features/feature_extractor.h"
 #include "engine/features/frame_features.h"
+#include "engine/features/uncovered_regions.h"
 
 namespace skinmap {
 
@@ -60,6 +63,15 @@ struct FeatureTrackOptions {
   double min_track_distance_px = 4.0;
   // Most tracks kept (0: no limit); bounds the flow's cost on very textured skin.
   int max_tracks = 800;
+  // A keyframe with tracks still alive runs SIFT only on the rectangles they no
+  // longer cover (with uncovered_margin_px of context), not on the whole image: the
+  // view moved little since the last keyframe, so most of its skin is tracked
+  // already (see uncovered_regions.h: new skin, and skin that lost its tracks since
+  // the last keyframe). The first frame and a keyframe after a loss search the whole
+  // image.
+  bool keyframe_uncovered_only = true;
+  UncoveredRegionOptions uncovered;
+  int uncovered_margin_px = 16;
   // Descriptor matching that re-links a keyframe to the previous frame's tracks when
   // fewer than min_tracks survived the flow.
   MatchOptions relink;
@@ -76,7 +88,9 @@ struct TrackedFeatures {
   int carried = 0;   // tracks the flow followed from the previous frame
   int relinked = 0;  // tracks the flow lost that descriptor matching recovered
   int born = 0;      // new tracks from this keyframe's SIFT
-  // Stage times of this frame, milliseconds.
+  double sift_area = 0.0;  // fraction of the image the keyframe's SIFT searched
+  // Stage times of this frame: milliseconds of the calling thread's CPU time (with
+  // OpenCV on one thread, one core's work; waiting for a core is not counted).
   double grey_ms = 0.0, clahe_ms = 0.0, flow_ms = 0.0, sift_ms = 0.0, association_ms = 0.0;
   double total_ms() const { return grey_ms + clahe_ms + flow_ms + sift_ms + association_ms; }
 };
@@ -98,6 +112,9 @@ class FeatureTrackFrontEnd {
  private:
   // Adds the keyframe's SIFT points to the tracks the flow carried.
   void add_keyframe_points(const cv::Mat& prepared, bool relink, TrackedFeatures& out);
+  // Where a keyframe with live tracks (positions and ids) searches.
+  std::vector<cv::Rect> search_regions(const std::vector<cv::Point2f>& tracks, const std::vector<std::int64_t>& ids,
+                                       cv::Size image) const;
 
   FeatureExtractor extractor_;
   FeatureTrackOptions tracking_;
@@ -107,6 +124,10 @@ class FeatureTrackFrontEnd {
   int frames_since_keyframe_ = 0;
   int keyframe_tracks_ = 0;
   double keyframe_coverage_ = 0.0;
+  // The last keyframe's tracks per cell and positions by id: what the next keyframe's
+  // search is planned against.
+  std::vector<int> keyframe_cells_;
+  std::unordered_map<std::int64_t, cv::Point2f> keyframe_positions_;
   std::int64_t next_id_ = 0;
 };
 

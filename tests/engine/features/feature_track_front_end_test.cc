@@ -184,6 +184,68 @@ TEST(FeatureTrackFrontEnd, KeyframeRefreshesTheTracksWhenTheyThin) {
   EXPECT_GT(born, 50);
 }
 
+// Mean distance of the last frame's tracks from where the true motion takes them from
+// the frame each was born in.
+double drift_since_birth(const std::vector<TrackedFeatures>& frames, const std::vector<cv::Matx23d>& motions) {
+  std::map<std::int64_t, std::pair<std::size_t, cv::Point2d>> birth;
+  for (std::size_t f = 0; f < frames.size(); ++f)
+    for (std::size_t i = 0; i < frames[f].track_ids.size(); ++i)
+      birth.emplace(frames[f].track_ids[i], std::make_pair(f, cv::Point2d(frames[f].features.keypoints[i].pt)));
+  const TrackedFeatures& last = frames.back();
+  double sum = 0.0;
+  for (std::size_t i = 0; i < last.track_ids.size(); ++i) {
+    const auto& [f, p] = birth.at(last.track_ids[i]);
+    const cv::Point2d truth = apply(motions.back(), apply(invert(motions[f]), p));
+    sum += cv::norm(truth - cv::Point2d(last.features.keypoints[i].pt));
+  }
+  return sum / static_cast<double>(last.track_ids.size());
+}
+
+TEST(FeatureTrackFrontEnd, KeyframesSearchOnlyWhereTracksAreMissingYetKeepTheTracksAndTheirAccuracy) {
+  const cv::Mat base = texture(8);
+  constexpr double kStepPx = 12.0;  // to the left: new skin enters on the right
+  std::size_t tracks[2] = {0, 0};
+  double drift[2] = {0.0, 0.0};
+  for (const bool uncovered_only : {true, false}) {
+    FeatureTrackOptions options;
+    options.keyframe_interval = 5;
+    options.keyframe_uncovered_only = uncovered_only;
+    FeatureTrackFrontEnd front_end(FeatureOptions{}, options, camera());
+    std::vector<TrackedFeatures> frames;
+    std::vector<cv::Matx23d> motions;
+    int later_keyframes = 0, born_on_new_skin = 0, born = 0;
+    double area = 0.0;
+    for (int k = 0; k <= 16; ++k) {
+      motions.push_back(motion(-kStepPx * k, 0.5 * k, 0.0));
+      frames.push_back(front_end.next(view(base, motions.back())));
+      const TrackedFeatures& f = frames.back();
+      if (k == 0 || !f.keyframe) continue;
+      ++later_keyframes;
+      area += f.sift_area;
+      born += f.born;
+      for (std::size_t i = static_cast<std::size_t>(f.carried); i < f.track_ids.size(); ++i)
+        born_on_new_skin += f.features.keypoints[i].pt.x > 640 - kStepPx * options.keyframe_interval - 64 ? 1 : 0;
+    }
+    ASSERT_GE(later_keyframes, 3);
+    const int u = uncovered_only ? 0 : 1;
+    tracks[u] = frames.back().track_ids.size();
+    drift[u] = drift_since_birth(frames, motions);
+    std::printf("[ measure ] %s: %d later keyframes searched %.2f of the image on average, %d of %d new tracks on the "
+                "new skin; %zu tracks at the end, %.3f px from the truth since birth\n",
+                uncovered_only ? "uncovered only" : "whole image", later_keyframes, area / later_keyframes,
+                born_on_new_skin, born, tracks[u], drift[u]);
+    if (uncovered_only) {
+      EXPECT_LT(area / later_keyframes, 0.3);
+      EXPECT_GT(born_on_new_skin, born * 9 / 10);
+    } else {
+      EXPECT_DOUBLE_EQ(area / later_keyframes, 1.0);
+    }
+  }
+  EXPECT_GT(tracks[0], tracks[1] * 9 / 10);
+  EXPECT_LT(drift[0], 0.15);
+  EXPECT_LT(drift[0], drift[1] * 1.2 + 0.01);
+}
+
 TEST(FeatureTrackFrontEnd, NoMotionKeepsEveryTrackAndKeyframesOnlyOnInterval) {
   const cv::Mat base = texture(6);
   FeatureTrackOptions options;
@@ -227,6 +289,12 @@ TEST(FeatureTrackFrontEnd, BadOptionsAndFramesAreRefusedByName) {
   options = {};
   options.relink.ratio = 2.0;
   EXPECT_NE(options.check().find("relink.ratio"), std::string::npos);
+  options = {};
+  options.uncovered.cell_px = 0;
+  EXPECT_NE(options.check().find("uncovered.cell_px"), std::string::npos);
+  options = {};
+  options.uncovered_margin_px = -1;
+  EXPECT_NE(options.check().find("uncovered_margin_px"), std::string::npos);
   EXPECT_THROW(FeatureTrackFrontEnd(FeatureOptions{}, options, camera()), Error);
   FeatureTrackFrontEnd front_end(FeatureOptions{}, FeatureTrackOptions{}, camera());
   EXPECT_THROW(front_end.next(cv::Mat(240, 320, CV_8UC3, cv::Scalar::all(0))), Error);
