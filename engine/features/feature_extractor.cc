@@ -1,12 +1,10 @@
 #include "engine/features/feature_extractor.h"
 
-#include <algorithm>
-#include <numeric>
-
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "engine/core/error.h"
+#include "engine/features/keypoint_order.h"
 
 namespace skinmap {
 
@@ -60,20 +58,9 @@ FrameFeatures FeatureExtractor::extract_prepared(const cv::Mat& prepared) const 
   }
   FrameFeatures features;
   sift->detectAndCompute(image, mask, features.keypoints, features.descriptors);
-  // OpenCV's SIFT merges its threads' keypoints in whatever order they finish; a fixed
-  // order (strongest first) keeps everything downstream - RANSAC samples, matching ties
-  // - the same from run to run.
-  std::vector<int> order(features.keypoints.size());
-  std::iota(order.begin(), order.end(), 0);
+  // OpenCV's SIFT merges its threads' keypoints in whatever order they finish.
   const auto& kps = features.keypoints;
-  std::sort(order.begin(), order.end(), [&](int a, int b) {
-    const cv::KeyPoint &x = kps[static_cast<std::size_t>(a)], &y = kps[static_cast<std::size_t>(b)];
-    if (x.response != y.response) return x.response > y.response;
-    if (x.pt.y != y.pt.y) return x.pt.y < y.pt.y;
-    if (x.pt.x != y.pt.x) return x.pt.x < y.pt.x;
-    if (x.size != y.size) return x.size < y.size;
-    return x.angle < y.angle;
-  });
+  const std::vector<int> order = strongest_first(kps);
   std::vector<cv::KeyPoint> sorted(kps.size());
   cv::Mat descriptors(features.descriptors.rows, features.descriptors.cols, features.descriptors.type());
   for (std::size_t i = 0; i < order.size(); ++i) {

@@ -1,11 +1,11 @@
 #include "engine/features/region_sift.h"
 
-#include <algorithm>
 #include <cmath>
-#include <numeric>
 
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
+
+#include "engine/features/keypoint_order.h"
 
 namespace skinmap {
 
@@ -51,18 +51,8 @@ FrameFeatures sift_in_regions(const cv::Mat& prepared, const std::vector<cv::Rec
   if (keypoints.empty()) return features;
   cv::Mat all;
   cv::vconcat(descriptor_blocks, all);
-  // A fixed order, strongest first, so the result does not depend on the rectangles'
-  // order or OpenCV's threads.
-  std::vector<int> order(keypoints.size());
-  std::iota(order.begin(), order.end(), 0);
-  std::sort(order.begin(), order.end(), [&](int a, int b) {
-    const cv::KeyPoint &x = keypoints[static_cast<std::size_t>(a)], &y = keypoints[static_cast<std::size_t>(b)];
-    if (x.response != y.response) return x.response > y.response;
-    if (x.pt.y != y.pt.y) return x.pt.y < y.pt.y;
-    if (x.pt.x != y.pt.x) return x.pt.x < y.pt.x;
-    if (x.size != y.size) return x.size < y.size;
-    return x.angle < y.angle;
-  });
+  // Not in the rectangles' order: as whole-image SIFT gives them.
+  std::vector<int> order = strongest_first(keypoints);
   if (s.max_features > 0 && order.size() > static_cast<std::size_t>(s.max_features)) order.resize(static_cast<std::size_t>(s.max_features));
   features.keypoints.reserve(order.size());
   features.descriptors.create(static_cast<int>(order.size()), all.cols, all.type());
