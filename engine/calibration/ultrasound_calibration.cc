@@ -11,6 +11,7 @@
 #include "engine/calibration/single_wall_bundle.h"
 #include "engine/core/error.h"
 #include "engine/core/format.h"
+#include "engine/estimators/dense_jacobian.h"
 #include "engine/geometry/rotation.h"
 
 namespace skinmap {
@@ -124,14 +125,7 @@ void solve(const std::vector<FloorPoint>& points, double depth, const Rigid3& st
 // Smallest over largest eigenvalue of J^T J with rotations scaled to millimetres at
 // `length_mm`, so that both halves of the parameter vector weigh alike.
 double reciprocal_condition(ceres::Problem& problem, double length_mm) {
-  ceres::CRSMatrix crs;
-  problem.Evaluate(ceres::Problem::EvaluateOptions(), nullptr, nullptr, nullptr, &crs);
-  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
-  for (int r = 0; r < crs.num_rows; ++r) {
-    for (int k = crs.rows[static_cast<std::size_t>(r)]; k < crs.rows[static_cast<std::size_t>(r) + 1]; ++k) {
-      J(r, crs.cols[static_cast<std::size_t>(k)]) = crs.values[static_cast<std::size_t>(k)];
-    }
-  }
+  Eigen::MatrixXd J = dense_jacobian(problem);
   J.leftCols(3) /= length_mm;
   const Eigen::VectorXd ev = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(J.transpose() * J).eigenvalues();
   return ev.maxCoeff() > 0 ? std::max(0.0, ev.minCoeff()) / ev.maxCoeff() : 0.0;

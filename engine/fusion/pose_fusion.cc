@@ -8,6 +8,7 @@
 
 #include "engine/core/error.h"
 #include "engine/estimators/absolute_pose.h"
+#include "engine/estimators/dense_jacobian.h"
 #include "engine/fusion/fusion_costs.h"
 #include "engine/fusion/probe_motion.h"
 #include "engine/fusion/regularity_image.h"
@@ -99,14 +100,7 @@ Matrix6 information(ceres::Problem& problem, const std::vector<ceres::ResidualBl
   if (blocks.empty()) return Matrix6::Zero();
   ceres::Problem::EvaluateOptions evaluate;
   evaluate.residual_blocks = blocks;
-  ceres::CRSMatrix crs;
-  problem.Evaluate(evaluate, nullptr, nullptr, nullptr, &crs);
-  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
-  for (int r = 0; r < crs.num_rows; ++r) {
-    for (int k = crs.rows[static_cast<std::size_t>(r)]; k < crs.rows[static_cast<std::size_t>(r) + 1]; ++k) {
-      J(r, crs.cols[static_cast<std::size_t>(k)]) = crs.values[static_cast<std::size_t>(k)];
-    }
-  }
+  const Eigen::MatrixXd J = dense_jacobian(problem, evaluate);
   return J.cols() == 6 ? Matrix6(J.transpose() * J) : Matrix6::Zero();
 }
 
