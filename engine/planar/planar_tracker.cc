@@ -27,33 +27,43 @@ std::array<Eigen::Vector2d, 4> marker_world_corners(double side) {
   return {Eigen::Vector2d(-h, -h), Eigen::Vector2d(h, -h), Eigen::Vector2d(h, h), Eigen::Vector2d(-h, h)};
 }
 
-// The world-to-image homography from a marker detection. The marker looks the same
-// after a quarter turn, so when a prediction exists the corner order that agrees with
-// it is used; otherwise the first detection defines the world axes.
-Eigen::Matrix3d homography_from_marker(const ScaleMarkerDetection& marker, const CameraModel& camera, double side,
-                                       const std::optional<Eigen::Matrix3d>& predicted) {
-  std::vector<Eigen::Vector2d> image;
-  for (const auto& c : marker.corners) image.push_back(camera.undistort_pixels({c}).front());
+// The detection's corners turned so that corner k is the one `predicted` puts nearest
+// world corner k. The marker looks the same after a quarter turn, so without this a
+// detection could turn the world's axes (a frame 40 mm from the marker then lands
+// ~28 mm away). Any translation and turns below 45 degrees keep the right order.
+ScaleMarkerDetection in_predicted_order(const ScaleMarkerDetection& marker, const CameraModel& camera, double side,
+                                        const Eigen::Matrix3d& predicted) {
   const auto world = marker_world_corners(side);
   int best_shift = 0;
-  if (predicted) {
-    double best_error = 1e18;
-    for (int shift = 0; shift < 4; ++shift) {
-      double error = 0.0;
-      for (int k = 0; k < 4; ++k) {
-        error += (apply_homography(*predicted, world[static_cast<std::size_t>(k)]) -
-                  image[static_cast<std::size_t>((k + shift) % 4)]).squaredNorm();
-      }
-      if (error < best_error) {
-        best_error = error;
-        best_shift = shift;
-      }
+  double best_error = 1e18;
+  for (int shift = 0; shift < 4; ++shift) {
+    double error = 0.0;
+    for (int k = 0; k < 4; ++k) {
+      const Eigen::Vector2d image =
+          camera.undistort_pixels({marker.corners[static_cast<std::size_t>((k + shift) % 4)]}).front();
+      error += (apply_homography(predicted, world[static_cast<std::size_t>(k)]) - image).squaredNorm();
+    }
+    if (error < best_error) {
+      best_error = error;
+      best_shift = shift;
     }
   }
+  ScaleMarkerDetection ordered = marker;
+  for (int k = 0; k < 4; ++k)
+    ordered.corners[static_cast<std::size_t>(k)] = marker.corners[static_cast<std::size_t>((k + best_shift) % 4)];
+  return ordered;
+}
+
+// The world-to-image homography from a marker detection alone; when a prediction
+// exists its corner order is used, otherwise the first detection defines the world axes.
+Eigen::Matrix3d homography_from_marker(const ScaleMarkerDetection& marker, const CameraModel& camera, double side,
+                                       const std::optional<Eigen::Matrix3d>& predicted) {
+  const ScaleMarkerDetection ordered = predicted ? in_predicted_order(marker, camera, side, *predicted) : marker;
+  const auto world = marker_world_corners(side);
   std::vector<Eigen::Vector2d> src, dst;
   for (int k = 0; k < 4; ++k) {
     src.push_back(world[static_cast<std::size_t>(k)]);
-    dst.push_back(image[static_cast<std::size_t>((k + best_shift) % 4)]);
+    dst.push_back(camera.undistort_pixels({ordered.corners[static_cast<std::size_t>(k)]}).front());
   }
   return fit_homography(src, dst);
 }
@@ -178,7 +188,14 @@ bool link_frame(const ChainInputs& in, std::size_t i, std::size_t reference, Cha
   }
   const auto& marker = in.markers[i];
   if (in.metric && marker && !chained) {
-    chain.image_from_world[i] = homography_from_marker(*marker, in.camera, options.marker_size_mm, std::nullopt);
+    // No link to the reference frame: the marker alone places the frame, in the
+    // reference's corner order and with its skin tilt (a frame apart the tilt changes
+    // by a fraction of a degree; four corners of a 3 mm square fix it to several).
+    const Eigen::Matrix3d& predicted = *chain.image_from_world[reference];
+    const Eigen::Vector3d normal = camera_from_plane_homography(predicted, in.camera.K()).rotation_matrix().col(2);
+    chain.image_from_world[i] = homography_from_marker_and_normal(
+        in_predicted_order(*marker, in.camera, options.marker_size_mm, predicted), in.camera, options.marker_size_mm,
+        normal);
     out.marker_anchored = true;
   } else if (in.metric && marker && options.reanchor &&
              marker_disagreement_px(*marker, in.camera, options.marker_size_mm, *chained) <= kMaxMarkerDisagreementPx) {

@@ -1,1 +1,1 @@
-skinmap_test(skinmap_planar_tests SOURCES planar_tracker_test.cc LIBS skinmap_planar)
+skinmap_test(skinmap_planar_tests SOURCES planar_tracker_test.cc LIBS skinmap_planar skinmap_simulation)

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include "engine/io/session_bundle.h"
+#include "engine/simulation/scene_camera_frames.h"
+#include "engine/simulation/simulator.h"
 #include "tests/support/shared_data.h"
 
 namespace skinmap {
@@ -129,6 +131,36 @@ TEST(PlanarTracker, ThesisSchemeWithoutReanchoringAlsoTracks) {
               e.mean_mm, e.max_mm, e.mean_deg, e.max_deg);
   EXPECT_EQ(e.tracked, static_cast<int>(result.frames.size()));
   EXPECT_LT(e.max_mm, 3.0);
+}
+
+// Dark skin, Lucas-Kanade between keyframes: the sweep's first step (4 mm, ~90 px) is
+// too far for the flow and too few descriptor matches pass, so the second frame is
+// placed by the marker alone. The marker looks the same after a quarter turn; taken
+// in the detector's own corner order that frame's world axes had turned, and every
+// later frame chained from it lay ~26 mm off.
+TEST(PlanarTracker, AFrameOnlyTheMarkerPlacesKeepsTheWorldsAxes) {
+  sim::SimulationOptions simulation;
+  simulation.texture.tone = 4;
+  simulation.path.length_mm = 10.0;
+  const sim::SimulatedScene scene(simulation);
+  sim::SceneCameraFrames frames(scene);
+  PlanarTrackerOptions options;
+  options.marker_size_mm = simulation.marker_size_mm;
+  options.front_end = PlanarFrontEnd::kKlt;
+  const PlanarTrackingResult result = track_planar(frames, scene.camera(), options, Progress::none());
+  GroundTruth truth;
+  for (std::size_t i = 0; i < scene.frame_count(); ++i)
+    truth.world_from_camera.push_back(scene.world_from_image(i) * scene.camera_from_image().inverse());
+  const PoseErrors e = relative_image_pose_errors(result, truth, scene.camera_from_image());
+  int marker_only = 0;
+  for (std::size_t i = 1; i < result.frames.size(); ++i)
+    marker_only += result.frames[i].marker_anchored && result.frames[i].inliers < options.min_inliers ? 1 : 0;
+  std::printf("[ measure ] tone 4 klt: %d frames placed by the marker alone; mean %.3f max %.3f mm, max %.3f deg\n",
+              marker_only, e.mean_mm, e.max_mm, e.max_deg);
+  EXPECT_EQ(e.tracked, static_cast<int>(result.frames.size()));
+  EXPECT_GE(marker_only, 1);  // what this test is about: otherwise it proves nothing
+  EXPECT_LT(e.max_mm, 3.0);
+  EXPECT_LT(e.max_deg, 3.0);
 }
 
 TEST(PlanarTracker, WithoutAMarkerScaleIsArbitraryButEveryFrameIsTracked) {
