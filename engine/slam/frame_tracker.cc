@@ -100,7 +100,9 @@ FrameLocalization track_frame(const SkinMap& map, const FrameFeatures& features,
 
 FrameLocalization relocalize_frame(const SkinMap& map, const MapDescriptorIndex& index,
                                    const FrameFeatures& features, const ViewGeometry& view,
-                                   const TrackingOptions& options, bool covariance) {
+                                   const TrackingOptions& tracking, bool covariance) {
+  TrackingOptions options = tracking;
+  options.min_inliers = tracking.min_relocalization_inliers;  // no prediction to vouch for the pose
   const std::vector<PointMatch> retrieved = index.retrieve(features);
   int ransac_inliers = 0;
   const auto pose = robust_pose(map, features, retrieved, view, options, &ransac_inliers);

@@ -44,7 +44,8 @@ FrameLocalization polish_pose(const SkinMap& map, const FrameFeatures& features,
 FrameLocalization track_frame(const SkinMap& map, const FrameFeatures& features, const Rigid3& predicted,
                               const ViewGeometry& view, const TrackingOptions& options, bool covariance);
 
-// No prediction: correspondences by descriptor retrieval over the indexed map.
+// No prediction: correspondences by descriptor retrieval over the indexed map; the
+// stricter min_relocalization_inliers applies.
 FrameLocalization relocalize_frame(const SkinMap& map, const MapDescriptorIndex& index,
                                    const FrameFeatures& features, const ViewGeometry& view,
                                    const TrackingOptions& options, bool covariance);

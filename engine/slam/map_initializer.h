@@ -1,7 +1,11 @@
 // Two-frame initialization of the skin map (thesis 2.2.1): SIFT matches, five-point
-// RANSAC, triangulation, bundle adjustment. The pair is chosen for parallax: the first
-// frame is paired with the first later frame whose triangulated points reach the
-// median parallax asked for, not blindly with its neighbour.
+// RANSAC, triangulation, bundle adjustment. The pair is chosen for the map it gives,
+// not blindly the neighbours: of the later frames whose triangulated points reach the
+// median parallax asked for (the first of them and a few after it), the one whose
+// points condition the map best. The relative pose is the best-triangulating of the
+// five-point RANSAC's and the homography's decompositions (skin is nearly flat, and a
+// plane's matches fit a wrong "twisted" motion too); a pair that cannot tell two
+// different motions apart is not used.
 #pragma once
 
 #include <cstddef>
@@ -19,7 +23,7 @@ struct MapInitialization {
   std::size_t first = 0;
   std::size_t second = 0;
   int matches = 0;
-  int inliers = 0;
+  int inliers = 0;  // matches triangulating well under the chosen relative pose
   int points = 0;
   double median_parallax_deg = 0.0;
   BundleAdjustmentSummary bundle;

@@ -17,9 +17,12 @@ std::string InitializationOptions::check() const {
   if (!(min_median_parallax_deg > 0.0 && min_median_parallax_deg < 60.0)) {
     return "min_median_parallax_deg must be in (0, 60)";
   }
+  if (quality_window < 0) return "quality_window must not be negative";
   if (!(min_point_parallax_deg >= 0.0)) return "min_point_parallax_deg must not be negative";
+  if (!(max_ambiguity > 0.0 && max_ambiguity <= 1.0)) return "max_ambiguity must be in (0, 1]";
   if (min_inliers < 8) return "min_inliers must be at least 8";
   if (max_frame_span < 1) return "max_frame_span must be at least 1";
+  if (first_frames < 1) return "first_frames must be at least 1";
   return {};
 }
 
@@ -30,6 +33,7 @@ std::string TrackingOptions::check() const {
   if (!(refine_window_px > 0.0)) return "refine_window_px must be positive";
   if (!(inlier_px > 0.0)) return "inlier_px must be positive";
   if (min_inliers < 6) return "min_inliers must be at least 6";
+  if (min_relocalization_inliers < min_inliers) return "min_relocalization_inliers must be at least min_inliers";
   if (!(min_inlier_ratio >= 0.0 && min_inlier_ratio <= 1.0)) return "min_inlier_ratio must be in [0, 1]";
   if (!(max_prediction_error_mm > 0.0)) return "max_prediction_error_mm must be positive";
   return {};

@@ -23,13 +23,24 @@ struct InitializationOptions {
   EpipolarMatchOptions search;  // points from a search along the epipolar segments
   double depth_margin = 0.3;    // widening of the inliers' depth range for that search
   SurfaceConsistencyOptions surface;  // initial points off the skin's local surface dropped
-  // The second frame is the first one after the first whose triangulated inliers reach
-  // this median parallax (a baseline of ~2 mm at the rig's 27.5 mm working distance).
+  // Second frames whose initial points reach this median parallax (a baseline of ~2 mm
+  // at the rig's 27.5 mm working distance) qualify; of the first to qualify and the
+  // `quality_window` frames after it, the pair whose points condition the map best
+  // (each point counting in proportion to its parallax, up to this median) is taken.
   double min_median_parallax_deg = 4.0;
+  int quality_window = 4;
   double min_point_parallax_deg = 1.0;  // per initial point
+  // A pose hypothesis moving the camera another way than the best one and triangulating
+  // more than this fraction of its points is a rival: rivals are told apart by the skin
+  // facing the camera (map_initializer.cc), or the pair is not used.
+  double max_ambiguity = 0.75;
   // Pairs with fewer five-point inliers are not used (the thesis: "tens of inliers").
   int min_inliers = 30;
-  int max_frame_span = 40;  // frames searched for the partner before moving the first frame on
+  int max_frame_span = 40;  // frames searched for the partner of a first frame
+  // First frames tried together, the best pair of all taken. 2 on the bench's rotation
+  // sweep gave the pair (1, 4) with 240 points for (0, 1) with 82, yet drift 0.72 mm
+  // against 0.54 mm per 10 mm: one, as before.
+  int first_frames = 1;
 
   std::string check() const;
 };
@@ -40,7 +51,12 @@ struct TrackingOptions {
   double refine_window_px = 5.0;      // re-search around the refined pose
   RansacOptions absolute_pose;        // P3P RANSAC
   double inlier_px = 2.5;             // final inlier threshold after refinement
-  int min_inliers = 30;               // fewer: the frame is not localised
+  // Fewer inliers: the frame is not localised. Around a prediction (checked against
+  // max_prediction_error_mm) 20 suffice: on dark skin (tone 4) the map offers ~250
+  // points in view and 35-45 inliers, and at 30 one poorer frame lost the sweep for
+  // good (53 of 114 tracked; all 114 at 20). Retrieval with no prediction needs more.
+  int min_inliers = 20;
+  int min_relocalization_inliers = 30;
   double min_inlier_ratio = 0.25;     // of the final correspondences
   // A pose that jumps further than this from the prediction is not trusted (mm-scale
   // units of the map; checked only when the previous frame was tracked).
