@@ -14,7 +14,9 @@
 //
 // Usage: bench_compound [--runs R] [--replicas N] [--plus DIR] [--results DIR] [--only CASE]
 // --only "NN 0.2 mm" (mode and spacing as in the figure names) runs just that case and no
-// hole filling, for profiling; nothing is written then.
+// hole filling, for profiling; nothing is written then. With it, --threads N runs only N
+// threads, --baseline 0 skips the baseline, --phases 1 prints each compounding's split
+// (construction, frames, finish).
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -118,15 +120,32 @@ void baseline(const Frames& f, const VolumeGrid& g, bool linear, std::vector<flo
   }
 }
 
+double now_s() {
+  timespec t{};
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
+
+// With --phases, each compounding prints how its wall time splits (to stderr).
+bool print_phases = false;
+
 CompoundedVolume compound(const Frames& f, const VolumeGrid& g, Interpolation interp, int threads) {
   ReconstructionOptions o;
   o.interpolation = interp;
   o.compounding = Compounding::kMean;
   o.threads = threads;
+  const double t0 = now_s();
   Compounder c(g, o, f.width, f.height);
+  const double t1 = now_s();
   for (std::size_t n = 0; n < f.poses.size(); ++n)
     c.add_frame(f.pixels[static_cast<std::size_t>(f.source[n])].data(), f.poses[n]);
-  return c.finish();
+  const double t2 = now_s();
+  CompoundedVolume v = c.finish();
+  const double t3 = now_s();
+  if (print_phases)
+    std::fprintf(stderr, "  %d thread(s): construct %.3f s, frames %.3f s, finish %.3f s, total %.3f s, %d B/voxel\n",
+                 threads, t1 - t0, t2 - t1, t3 - t2, t3 - t0, v.accumulator_bytes_per_voxel);
+  return v;
 }
 
 // IGSIO's STICK search per hole, the straightforward way: walk each of the 13 sticks
@@ -236,6 +255,8 @@ int main(int argc, char** argv) {
   fs::path results = bench::default_results_dir();
   fs::path plus;
   std::string only;
+  bool with_baseline = true;
+  int only_threads = 0;
   if (const char* shared = std::getenv("SKINMAP_SHARED_DIR")) plus = fs::path(shared) / "data/plus";
   else plus = results.parent_path().parent_path().parent_path() / "shared/data/plus";
   for (int i = 1; i + 1 < argc; i += 2) {
@@ -244,6 +265,13 @@ int main(int argc, char** argv) {
     else if (std::strcmp(argv[i], "--plus") == 0) plus = argv[i + 1];
     else if (std::strcmp(argv[i], "--results") == 0) results = argv[i + 1];
     else if (std::strcmp(argv[i], "--only") == 0) only = argv[i + 1];
+    else if (std::strcmp(argv[i], "--phases") == 0) print_phases = std::strcmp(argv[i + 1], "0") != 0;
+    else if (std::strcmp(argv[i], "--threads") == 0) only_threads = std::atoi(argv[i + 1]);
+    else if (std::strcmp(argv[i], "--baseline") == 0) with_baseline = std::strcmp(argv[i + 1], "0") != 0;
+  }
+  if (only.empty()) {  // the recorded figures always have every case and baseline
+    with_baseline = true;
+    only_threads = 0;
   }
   if (runs < 1 || replicas < 1 || !fs::exists(plus / "sequences/SpinePhantomFreehand.igs.mha")) {
     std::fprintf(stderr,
@@ -279,30 +307,35 @@ int main(int argc, char** argv) {
       const std::string base_name = mode + " " + at + ", baseline 1 thread";
       std::vector<float> sum, wt;
       // The baseline is slow in linear mode; one run is enough to be far from noise.
-      const auto b = bench::time_runs(interp == Interpolation::kLinear ? 1 : runs,
-                                      [&] { baseline(frames, g, interp == Interpolation::kLinear, sum, wt); });
-      report.add({base_name, mpx / b.median_s, "M px/s", "", "input pixels per second"});
+      if (with_baseline) {
+        const auto b = bench::time_runs(interp == Interpolation::kLinear ? 1 : runs,
+                                        [&] { baseline(frames, g, interp == Interpolation::kLinear, sum, wt); });
+        report.add({base_name, mpx / b.median_s, "M px/s", "", "input pixels per second"});
+      }
       std::uint64_t one_thread_digest = 0;
       for (int threads : {1, 2}) {
+        if (only_threads != 0 && threads != only_threads) continue;
         CompoundedVolume v;
         const double cpu0 = process_cpu_seconds();
         const auto t = bench::time_runs(runs, [&] { v = compound(frames, g, interp, threads); });
         const double cpu = (process_cpu_seconds() - cpu0) / runs;
-        const double off = disagreement(v, sum, wt);
+        const double off = with_baseline ? disagreement(v, sum, wt) : 0.0;
         const std::uint64_t d = digest(v);
-        if (threads == 1) one_thread_digest = d;
+        if (threads == 1 || only_threads != 0) one_thread_digest = d;
         const bool same_as_before = d == previous_digest(spacing, interp == Interpolation::kLinear);
-        char note[240];
+        char note[280];
         std::snprintf(note, sizeof note,
                       "input pixels per second; %.4f%% of voxels differ from the baseline by >1; digest %016llx, "
-                      "%s 1 thread's, %s the unbuffered compounder's",
+                      "%s 1 thread's, %s the unbuffered compounder's; %d-byte accumulators",
                       100.0 * off, static_cast<unsigned long long>(d),
-                      d == one_thread_digest ? "same as" : "DIFFERS from", same_as_before ? "same as" : "DIFFERS from");
+                      d == one_thread_digest ? "same as" : "DIFFERS from", same_as_before ? "same as" : "DIFFERS from",
+                      v.accumulator_bytes_per_voxel);
         if (d != one_thread_digest || !same_as_before)
           std::fprintf(stderr, "%s %s, %d threads: the volume changed (digest %016llx)\n", mode.c_str(), at, threads,
                        static_cast<unsigned long long>(d));
         const std::string name = mode + " " + at + ", " + std::to_string(threads) + " thread" + (threads > 1 ? "s" : "");
-        report.add_with_ratio({name, mpx / t.median_s, "M px/s", base_name, note});
+        if (with_baseline) report.add_with_ratio({name, mpx / t.median_s, "M px/s", base_name, note});
+        else report.add({name, mpx / t.median_s, "M px/s", "", note});
         report.add({name + ", per CPU second", mpx / cpu, "M px/CPU-s", "",
                     "input pixels per CPU second of all threads (mean of the runs)"});
       }

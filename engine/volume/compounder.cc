@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <condition_variable>
+#include <cstring>
 #include <functional>
 #include <limits>
 #include <mutex>
@@ -14,8 +15,14 @@
 #include <Eigen/Geometry>
 #include <Eigen/LU>
 
+#ifdef __SSE2__
+#include <emmintrin.h>
+#endif
+
 #include "engine/core/error.h"
 #include "engine/volume/huge_pages.h"
+#include "engine/volume/packed_runs.h"
+#include "engine/volume/pixel_count_bound.h"
 #include "engine/volume/row_runs.h"
 
 namespace skinmap {
@@ -32,6 +39,21 @@ inline int fast_floor(double v) {
   const int i = static_cast<int>(v);
   return i - (v < i ? 1 : 0);
 }
+
+// Packed NN mean voxel: pixel count in the top 12 bits, pixel sum in the low 20 (a sum
+// of 4095 pixels of 255 still fits), so adding a run's packed (count, sum) is one
+// integer add.
+constexpr int kCountShift = kPackedCountShift;
+constexpr std::uint32_t kSumMask = (std::uint32_t{1} << kCountShift) - 1;
+constexpr std::int64_t kMostPackedCount = (std::int64_t{1} << (32 - kCountShift)) - 1;
+static_assert(255 * kMostPackedCount <= kSumMask, "a packed sum must not reach the count bits");
+
+inline std::uint32_t load_packed(const float* p) {
+  std::uint32_t v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+inline void store_packed(float* p, std::uint32_t v) { std::memcpy(p, &v, sizeof v); }
 
 // How many image rows ahead prefetch_row runs.
 constexpr int kPrefetchRows = 3;
@@ -136,8 +158,14 @@ struct Compounder::Impl {
   int height = 0;
   ClipMask mask;
   // Interleaved (value, weight) per voxel: one cache line serves both channels of a
-  // voxel, which halves the cache misses of a scattered splat.
+  // voxel, which halves the cache misses of a scattered splat. While `packed`, NN mean
+  // instead keeps one packed (count, sum) integer per voxel in the float slots (4 bytes:
+  // half the lines a frame touches), as long as `bound` proves no count can pass
+  // kMostPackedCount; before a frame that could, widen() converts to the pairs.
   std::vector<float> acc;
+  bool packed = false;
+  std::unique_ptr<PixelCountBound> bound;
+  PackedRowWalk walk = packed_row_walk();
   // Exact mean splats are buffered per image row and applied afterwards (flush): walking
   // the runs, each fresh accumulator line stalled the walk (at 0.2 mm a frame touches
   // ~2 MB of lines, past the 1 MB L2); a tight loop over the row's updates keeps many
@@ -160,6 +188,10 @@ struct Compounder::Impl {
     std::vector<std::uint32_t> prefix;
     std::vector<std::uint64_t> bits;
     std::vector<CellAdd> adds;
+    // Packed NN mean runs (packed_runs.h), counted by adds_pending too (one kind per frame).
+    std::vector<std::uint32_t> run_voxel;
+    std::vector<std::uint32_t> run_start;
+    std::uint32_t running = 0;
     std::vector<CornerAdds> corner_adds;
     std::size_t adds_pending = 0;
     std::size_t corners_pending = 0;
@@ -291,6 +323,10 @@ struct Compounder::Impl {
     const std::int64_t nxy = nx * grid.dims[1];
     float* a = acc.data();
     if constexpr (C == Compounding::kMean) {
+      if (packed) {
+        nn_mean_packed(row, first, last, line, box, scratch_space);
+        return;
+      }
       if (by_pixel(line)) {
         int lo = first, hi = last;
         if (!clip_to_box(line, box, lo, hi)) return;
@@ -343,6 +379,90 @@ struct Compounder::Impl {
       cell[1] += static_cast<float>(e - b);
     });
     scratch_space.adds_pending = static_cast<std::size_t>(out - scratch_space.adds.data());
+  }
+
+  // nn_mean_by_pixel and the run walk of nn_fixed for packed voxels, as run lists
+  // (packed_runs.h).
+  void nn_mean_packed(const std::uint8_t* row, int first, int last, const RowLine& line, const Box& box,
+                      Scratch& scratch_space) {
+    const std::int64_t nx = grid.dims[0], nxy = nx * grid.dims[1];
+    std::uint32_t* voxel = scratch_space.run_voxel.data() + scratch_space.adds_pending;
+    std::uint32_t* start = scratch_space.run_start.data() + scratch_space.adds_pending;
+    if (by_pixel(line)) {
+      int lo = first, hi = last;
+      if (!clip_to_box(line, box, lo, hi)) return;
+      PackedRow r;
+      r.pixels = row + lo;
+      r.count = hi - lo + 1;
+      for (int a = 0; a < 3; ++a) {
+        r.q[a] = line.at(a, lo);
+        r.step[a] = line.step[a];
+      }
+      r.nx = static_cast<std::uint32_t>(nx);
+      r.nxy = static_cast<std::uint32_t>(nxy);
+      scratch_space.adds_pending += walk(r, voxel, start, scratch_space.running);
+      return;
+    }
+    std::vector<std::uint32_t>& prefix = scratch_space.prefix;
+    const std::size_t n = static_cast<std::size_t>(last - first + 2);
+    if (prefix.size() < n) prefix.resize(n);
+    std::uint32_t sum = 0;
+    prefix[0] = 0;
+    for (int x = first; x <= last; ++x) prefix[static_cast<std::size_t>(x - first + 1)] = sum += row[x];
+    const std::uint32_t* pre = prefix.data();
+    std::uint32_t running = scratch_space.running;
+    std::size_t k = 0;
+    const auto emit = [&](int b, int e, const int* c) {
+      voxel[k] = static_cast<std::uint32_t>(c[2] * nxy + c[1] * nx + c[0]);
+      start[k] = running;
+      running += (static_cast<std::uint32_t>(e - b) << kCountShift) + (pre[e - first] - pre[b - first]);
+      ++k;
+    };
+    if (cells_inside(line, first, last, box)) {
+      for_each_run(line, first, last, scratch_space.bits, emit);
+    } else {
+      for_each_run(line, first, last, scratch_space.bits, [&](int b, int e, const int* c) {
+        if (c[0] >= box.lo[0] && c[0] <= box.hi[0] && c[1] >= box.lo[1] && c[1] <= box.hi[1] && c[2] >= box.lo[2] &&
+            c[2] <= box.hi[2])
+          emit(b, e, c);
+      });
+    }
+    scratch_space.running = running;
+    scratch_space.adds_pending += k;
+  }
+
+  // flush_adds for packed voxels: run k adds start[k + 1] - start[k].
+  void flush_packed(Scratch& scratch_space, std::size_t keep) {
+    float* a = acc.data();
+    std::uint32_t* voxel = scratch_space.run_voxel.data();
+    std::uint32_t* start = scratch_space.run_start.data();
+    const std::size_t n = scratch_space.adds_pending;
+    if (n <= keep) return;
+    start[n] = scratch_space.running;
+    const std::size_t apply = n - keep;
+    for (std::size_t i = 0; i < apply; ++i) {
+      if (i + kAddsAhead < n) __builtin_prefetch(a + voxel[i + kAddsAhead], 1, 3);
+      float* cell = a + voxel[i];
+      store_packed(cell, load_packed(cell) + (start[i + 1] - start[i]));
+    }
+    std::copy(voxel + apply, voxel + n, voxel);
+    std::copy(start + apply, start + n, start);
+    scratch_space.adds_pending = keep;
+  }
+
+  // Packed (count, sum) integers to (value, weight) float pairs, in place, from the top
+  // down (voxel v's pair lands at or above v, on voxels already read). Exact: packed sums
+  // are below 2^24.
+  void widen() {
+    const std::size_t n = acc.size();
+    acc.resize(2 * n);  // within the capacity reserved up front
+    for (std::size_t v = n; v-- > 0;) {
+      const std::uint32_t p = load_packed(&acc[v]);
+      acc[2 * v] = static_cast<float>(p & kSumMask);
+      acc[2 * v + 1] = static_cast<float>(p >> kCountShift);
+    }
+    packed = false;
+    bound.reset();
   }
 
   // Applies the buffered NN updates but the last `keep`, which move to the front: each
@@ -414,6 +534,31 @@ struct Compounder::Impl {
       }
       float sv[8] = {0, 0, 0, 0, 0, 0, 0, 0};
       float sw[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+#ifdef __SSE2__
+      // The 8 corners in two 4-lane registers (corners 0-3, then 4-7), each lane
+      // summing its corner in pixel order with the scalar loop's products and no fused
+      // multiply-add: the same bits, at a fraction of the instructions.
+      __m128 sv_low = _mm_setzero_ps(), sv_high = _mm_setzero_ps();
+      __m128 sw_low = _mm_setzero_ps(), sw_high = _mm_setzero_ps();
+      for (int x = b; x < e; ++x) {
+        const float fx = run_fraction(line.at(0, x));
+        const float fy = run_fraction(line.at(1, x));
+        const float fz = run_fraction(line.at(2, x));
+        const __m128 wy = _mm_set_ps(fy, fy, 1.0f - fy, 1.0f - fy);  // lane k: y from bit 1
+        const __m128 wz = _mm_set_ps(fz, 1.0f - fz, fz, 1.0f - fz);  // lane k: z from bit 0
+        const __m128 w_low = _mm_mul_ps(_mm_mul_ps(_mm_set1_ps(1.0f - fx), wy), wz);
+        const __m128 w_high = _mm_mul_ps(_mm_mul_ps(_mm_set1_ps(fx), wy), wz);
+        const __m128 g = _mm_set1_ps(static_cast<float>(row[x]));
+        sv_low = _mm_add_ps(sv_low, _mm_mul_ps(w_low, g));
+        sv_high = _mm_add_ps(sv_high, _mm_mul_ps(w_high, g));
+        sw_low = _mm_add_ps(sw_low, w_low);
+        sw_high = _mm_add_ps(sw_high, w_high);
+      }
+      _mm_storeu_ps(sv, sv_low);
+      _mm_storeu_ps(sv + 4, sv_high);
+      _mm_storeu_ps(sw, sw_low);
+      _mm_storeu_ps(sw + 4, sw_high);
+#else
       for (int x = b; x < e; ++x) {
         const float fx = run_fraction(line.at(0, x));
         const float fy = run_fraction(line.at(1, x));
@@ -426,6 +571,7 @@ struct Compounder::Impl {
           sw[k] += w;
         }
       }
+#endif
       const bool whole = c[0] >= box.lo[0] && c[0] + 1 <= box.hi[0] && c[1] >= box.lo[1] && c[1] + 1 <= box.hi[1] &&
                          c[2] >= box.lo[2] && c[2] + 1 <= box.hi[2];
       unsigned corners = 0xffu;
@@ -667,10 +813,11 @@ struct Compounder::Impl {
           case Compounding::kLatest: splat(std::integral_constant<Compounding, Compounding::kLatest>{}); break;
         }
       }
-      if (scratch_space.adds_pending > 2 * kAddsAhead) flush_adds(scratch_space, kAddsAhead);
+      if (scratch_space.adds_pending > 2 * kAddsAhead)
+        packed ? flush_packed(scratch_space, kAddsAhead) : flush_adds(scratch_space, kAddsAhead);
       if (scratch_space.corners_pending != 0) flush_corners(scratch_space);
     }
-    flush_adds(scratch_space, 0);
+    packed ? flush_packed(scratch_space, 0) : flush_adds(scratch_space, 0);
   }
 };
 
@@ -701,11 +848,18 @@ Compounder::Compounder(const VolumeGrid& grid, const ReconstructionOptions& opti
   s.height = height;
   s.mask = make_clip_mask(width, height, options.clip, options.fan);
   const auto n = static_cast<std::size_t>(grid.voxel_count());
+  s.packed = options.interpolation == Interpolation::kNearestNeighbor && options.compounding == Compounding::kMean &&
+             options.arithmetic == Arithmetic::kExact && n <= std::numeric_limits<std::uint32_t>::max();
+  if (s.packed) s.bound = std::make_unique<PixelCountBound>(grid.dims.data());
   s.acc.reserve(2 * n);
   advise_huge_pages(s.acc.data(), 2 * n * sizeof(float));
-  s.acc.assign(2 * n, 0.0f);
+  s.acc.assign(s.packed ? n : 2 * n, 0.0f);
   s.scratch.resize(static_cast<std::size_t>(std::max(1, options.threads)));
   for (Impl::Scratch& t : s.scratch) {
+    if (s.packed) {  // a row's runs, the walk's 16 spare entries and the final start
+      t.run_voxel.resize(static_cast<std::size_t>(width) + 2 * Impl::kAddsAhead + 32);
+      t.run_start.resize(t.run_voxel.size());
+    }
     t.adds.resize(static_cast<std::size_t>(width) + 2 * Impl::kAddsAhead);
     t.corner_adds.resize(static_cast<std::size_t>(width));
   }
@@ -746,6 +900,23 @@ void Compounder::add_frame(const std::uint8_t* pixels, const Eigen::Matrix4d& re
     ++s.frames;
     return;
   }
+  if (s.packed) {
+    // The proof that packed counts cannot overflow, extended to this frame, on the
+    // fixed-point positions the walk uses (so the bound is exact for them).
+    double origin[3], step_x[3], step_y[3];
+    for (int a = 0; a < 3; ++a) {
+      origin[a] = static_cast<double>(f.origin_run[a]) / static_cast<double>(kRunOne);
+      step_x[a] = static_cast<double>(f.step_x_run[a]) / static_cast<double>(kRunOne);
+      step_y[a] = static_cast<double>(f.step_y_run[a]) / static_cast<double>(kRunOne);
+    }
+    const std::int64_t per_voxel = most_pixels_per_voxel(step_x, step_y, s.width, s.height);
+    // Coarse grids (more than 15 pixels of a frame in a voxel) walk long runs, where
+    // packing measured ~6% slower (0.5 mm on PLUS's spine frames: 42 per frame, the
+    // bound failing at frame 359 of 399): floats from the first frame on the grid.
+    if ((s.bound->most() == 0 && per_voxel > kMostPackedCount / 256) ||
+        s.bound->add(origin, step_x, step_y, s.width, s.height, per_voxel) > kMostPackedCount)
+      s.widen();
+  }
   // Slabs along the volume axis most parallel to the frame keep threads equally busy.
   const Eigen::Vector3d normal = m.block<3, 1>(0, 0).cross(m.block<3, 1>(0, 1));
   int axis = 0;
@@ -772,7 +943,11 @@ CompoundedVolume Compounder::finish() {
   Impl& s = *impl_;
   CompoundedVolume out;
   out.grid = s.grid;
-  const std::size_t n = s.acc.size() / 2;
+  const std::size_t n = s.packed ? s.acc.size() : s.acc.size() / 2;
+  // Fresh memory: with 4 KiB pages its page faults took ~75 ms at 0.2 mm (26 MB) under
+  // this machine's hypervisor, with 2 MiB pages a few milliseconds.
+  out.voxels.reserve(n);
+  advise_huge_pages(out.voxels.data(), n);
   out.voxels.assign(n, 0);
   const bool mean_exact = s.options.compounding == Compounding::kMean && s.options.arithmetic == Arithmetic::kExact;
   const bool igsio = s.options.arithmetic == Arithmetic::kIgsioCompatible;
@@ -785,6 +960,19 @@ CompoundedVolume Compounder::finish() {
     return std::pair<std::size_t, std::size_t>(begin + size * static_cast<std::size_t>(t) / threads,
                                                begin + size * static_cast<std::size_t>(t + 1) / threads);
   };
+  if (s.packed) {
+    // Same division as on the float pairs (both sums are exact), the weight written in
+    // place of the packed integer.
+    s.pool->run([&](int t) {
+      const auto [begin, end] = part(0, n, t);
+      hits[static_cast<std::size_t>(t)] =
+          finish_packed_voxels(s.acc.data() + begin, out.voxels.data() + begin, end - begin);
+    });
+    for (int t = 0; t < threads; ++t) out.voxels_hit += hits[static_cast<std::size_t>(t)];
+    out.accumulator_bytes_per_voxel = 4;
+    out.weight = std::move(s.acc);
+    return out;
+  }
   s.pool->run([&](int t) {
     const auto [begin, end] = part(0, n, t);
     std::int64_t hit = 0, saturated = 0;

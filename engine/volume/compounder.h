@@ -17,7 +17,11 @@
 //
 // Accumulators: per voxel a float value channel and a float weight channel (8 bytes),
 // so nothing saturates however many pixels land in a voxel (IGSIO's 16-bit buffer
-// saturates after 255 pixel-equivalents). Arithmetic::kIgsioCompatible instead
+// saturates after 255 pixel-equivalents). Exact NN mean on fine grids instead packs a
+// voxel's pixel count and sum into one integer (4 bytes, half the lines a frame
+// touches; packed_runs.h walks rows into it, with AVX-512 where the CPU has it) while
+// pixel_count_bound.h proves no count can pass 4095, and converts to the float pairs
+// before a frame that could: the same exact sums, so the same bits either way. Arithmetic::kIgsioCompatible instead
 // reproduces IGSIO's running uint8 mean, 16-bit buffer and 14-bit fixed-point positions,
 // for peer checks against PLUS reference volumes.
 //
@@ -26,7 +30,8 @@
 // column order. The result is therefore byte-identical for any thread count.
 //
 // Memory: memory_bytes(grid) = 9 bytes per voxel (two float channels and the uint8
-// output), checked against options.max_memory_bytes before allocating.
+// output; packed, 4 of the 8 are touched), checked against options.max_memory_bytes
+// before allocating.
 //
 // Thread-safety: a Compounder is used from one thread; it runs its own workers.
 #pragma once
@@ -51,6 +56,9 @@ struct CompoundedVolume {
   // Voxels whose IGSIO-compatible 16-bit accumulator reached its maximum (always 0 in
   // exact arithmetic, which cannot saturate).
   std::int64_t saturated_voxels = 0;
+  // Accumulator bytes per voxel at the end: 4 while NN mean's packed (count, sum) was
+  // proven not to overflow, else 8 (float pairs).
+  int accumulator_bytes_per_voxel = 8;
 };
 
 class Compounder {
