@@ -17,6 +17,7 @@ skinmap_bench(bench_bundle_read SOURCES bundle_read_bench.cc
   LIBS skinmap_io LibArchive::LibArchive ${OpenCV_LIBS})
 
 skinmap_bench(bench_compound SOURCES compound_bench.cc LIBS skinmap_volume)
+skinmap_bench(bench_compound_memory SOURCES compound_memory_bench.cc LIBS skinmap_volume)
 skinmap_bench(bench_compound_phantom SOURCES compound_phantom_bench.cc LIBS skinmap_surface skinmap_volume skinmap_slam)
 
 skinmap_bench(bench_simulate SOURCES simulate_bench.cc LIBS skinmap_simulation)
