@@ -55,6 +55,16 @@ inline std::uint32_t load_packed(const float* p) {
 }
 inline void store_packed(float* p, std::uint32_t v) { std::memcpy(p, &v, sizeof v); }
 
+// prefix[k] = sum of row[first .. first + k - 1], k = 0 .. last - first + 1: a run's
+// pixel sum is then one subtraction.
+inline void row_prefix_sums(const std::uint8_t* row, int first, int last, std::vector<std::uint32_t>& prefix) {
+  const std::size_t n = static_cast<std::size_t>(last - first + 2);
+  if (prefix.size() < n) prefix.resize(n);
+  std::uint32_t sum = 0;
+  prefix[0] = 0;
+  for (int x = first; x <= last; ++x) prefix[static_cast<std::size_t>(x - first + 1)] = sum += row[x];
+}
+
 // How many image rows ahead prefetch_row runs.
 constexpr int kPrefetchRows = 3;
 
@@ -335,11 +345,7 @@ struct Compounder::Impl {
         scratch_space.adds_pending = static_cast<std::size_t>(out - scratch_space.adds.data());
         return;
       }
-      const std::size_t n = static_cast<std::size_t>(last - first + 2);
-      if (prefix.size() < n) prefix.resize(n);
-      std::uint32_t sum = 0;
-      prefix[0] = 0;
-      for (int x = first; x <= last; ++x) prefix[static_cast<std::size_t>(x - first + 1)] = sum += row[x];
+      row_prefix_sums(row, first, last, prefix);
     }
     const std::uint32_t* pre = prefix.data();
     // A local cursor: CellAdd's int64 stores may alias adds_pending (a size_t), which
@@ -404,11 +410,7 @@ struct Compounder::Impl {
       return;
     }
     std::vector<std::uint32_t>& prefix = scratch_space.prefix;
-    const std::size_t n = static_cast<std::size_t>(last - first + 2);
-    if (prefix.size() < n) prefix.resize(n);
-    std::uint32_t sum = 0;
-    prefix[0] = 0;
-    for (int x = first; x <= last; ++x) prefix[static_cast<std::size_t>(x - first + 1)] = sum += row[x];
+    row_prefix_sums(row, first, last, prefix);
     const std::uint32_t* pre = prefix.data();
     std::uint32_t running = scratch_space.running;
     std::size_t k = 0;
