@@ -71,3 +71,10 @@ export function watchJob(jobId, onJob, onTransport = () => {}) {
 }
 
 export const isFinal = (state) => FINAL.has(state);
+
+// Views of one job can arrive out of order: an action's HTTP response can land after the
+// WebSocket already delivered a later state (a cancel's "running, cancel requested" after
+// "cancelled"), and drawing it would leave the page on a state no event will ever follow.
+// updated_at (the database's clock, milliseconds) orders them; on a tie a final state wins.
+export const isOlderView = (job, seen) => !!seen && (job.updated_at < seen.updated_at ||
+  (job.updated_at === seen.updated_at && isFinal(seen.state) && !isFinal(job.state)));

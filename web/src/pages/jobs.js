@@ -1,6 +1,6 @@
 import { api } from '../api.js';
 import { h, stateLine } from '../dom.js';
-import { isFinal, watchJob } from '../job_watch.js';
+import { isFinal, isOlderView, watchJob } from '../job_watch.js';
 
 export async function jobsPage(main) {
   const body = h('tbody');
@@ -36,6 +36,7 @@ export async function jobPage(main, [jobId]) {
     try { render(await api.post(`/jobs/${jobId}/${what}`, {})); } catch (e) { error.replaceChildren(stateLine(`${what} failed: ${e.message}`, 'error')); }
   };
   const render = (job) => {
+    if (isOlderView(job, current)) return;
     current = job;
     state.textContent = `${job.kind} job #${job.id} on session #${job.session_id}: ${job.state}${job.cancel_requested && job.state === 'running' ? ' (cancel requested)' : ''}`;
     state.className = job.state === 'failed' ? 'error' : job.state === 'succeeded' ? 'ok' : '';
