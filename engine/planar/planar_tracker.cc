@@ -1,5 +1,6 @@
 #include "engine/planar/planar_tracker.h"
 
+#include <array>
 #include <chrono>
 
 #include <opencv2/imgproc.hpp>
@@ -34,14 +35,15 @@ std::array<Eigen::Vector2d, 4> marker_world_corners(double side) {
 ScaleMarkerDetection in_predicted_order(const ScaleMarkerDetection& marker, const CameraModel& camera, double side,
                                         const Eigen::Matrix3d& predicted) {
   const auto world = marker_world_corners(side);
+  std::array<Eigen::Vector2d, 4> image;
+  for (std::size_t k = 0; k < 4; ++k) image[k] = camera.undistort_pixels({marker.corners[k]}).front();
   int best_shift = 0;
   double best_error = 1e18;
   for (int shift = 0; shift < 4; ++shift) {
     double error = 0.0;
     for (int k = 0; k < 4; ++k) {
-      const Eigen::Vector2d image =
-          camera.undistort_pixels({marker.corners[static_cast<std::size_t>((k + shift) % 4)]}).front();
-      error += (apply_homography(predicted, world[static_cast<std::size_t>(k)]) - image).squaredNorm();
+      error += (apply_homography(predicted, world[static_cast<std::size_t>(k)]) -
+                image[static_cast<std::size_t>((k + shift) % 4)]).squaredNorm();
     }
     if (error < best_error) {
       best_error = error;
