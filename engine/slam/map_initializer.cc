@@ -223,10 +223,10 @@ std::optional<Partner> best_partner(FrameFeatureStream& frames, std::size_t firs
   std::optional<Partner> best, fallback;
   std::optional<std::size_t> window_end;
   const std::size_t last = std::min(n - 1, first + static_cast<std::size_t>(options.max_frame_span));
+  // Copy, once: the stream may evict the first frame while reading ahead.
+  const FrameFeatures a = frames.at(first).features;
   for (std::size_t candidate = first + 1; candidate <= last; ++candidate) {
     if (window_end && candidate > *window_end) break;
-    // Copy: the stream may evict while reading ahead.
-    const FrameFeatures a = frames.at(first).features;
     std::string refusal;
     const auto trial = try_pair(a, frames.at(candidate).features, view, options, &refusal);
     log(LogLevel::kDebug, "slam.initial_pair_tried",
