@@ -7,8 +7,9 @@
 // and a dark tone.
 //
 // Usage: bench_frontend [--session DIR] [--frames N] [--length-mm L] [--results DIR]
-//   tuning runs: [--tones 0 (no simulated sessions)] [--designs 134 (their numbers; the
+//   tuning runs: [--tones 14 (simulated tones, one digit each; 0: none)] [--designs 134 (their numbers; the
 //   first is always run, it is the accuracy reference)] [--cell-px N] [--min-per-cell N]
+//   [--max-new N (keyframe_max_new_points)] [--relink-candidates N (relink_max_candidates)] [--print-keyframes 1 (stage figures of each keyframe)]
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -159,7 +160,8 @@ FrameTimes time_sift(const std::vector<cv::Mat>& frames, const CameraModel& came
 // Features = flow + keyframe SIFT; matching = keyframe association and re-linking,
 // keypoint undistortion, and the correspondences by track id a consumer takes.
 FrameTimes time_klt(const std::vector<cv::Mat>& frames, const CameraModel& camera, const FeatureOptions& options,
-                    const FeatureTrackOptions& tracking, double& mean_tracks, std::vector<double>& keyframe_areas) {
+                    const FeatureTrackOptions& tracking, double& mean_tracks, std::vector<double>& keyframe_areas,
+                    bool print_keyframes) {
   FeatureTrackFrontEnd front_end(options, tracking, camera);
   FrameTimes t;
   std::vector<std::int64_t> previous;
@@ -169,7 +171,14 @@ FrameTimes time_klt(const std::vector<cv::Mat>& frames, const CameraModel& camer
     TrackedFeatures f = front_end.next(frame);
     const auto start = Clock::now();
     if (!previous.empty()) match_track_ids(previous, f.track_ids);
-    t.add(f.grey_ms, f.clahe_ms, f.flow_ms + f.sift_ms, f.association_ms + ms_since(start), f.keyframe, ms_since(wall));
+    t.add(f.grey_ms, f.clahe_ms, f.flow_ms + f.sift_ms + f.describe_ms, f.association_ms + ms_since(start), f.keyframe,
+          ms_since(wall));
+    if (print_keyframes && f.keyframe) {
+      std::printf("  keyframe %zu: area %.2f, %d detected, %d described; %d carried, %d born, %d relinked | flow %.1f "
+                  "detect %.1f describe %.1f association %.1f ms\n",
+                  t.total.size() - 1, f.sift_area, f.detected, f.described, f.carried, f.born, f.relinked, f.flow_ms,
+                  f.sift_ms, f.describe_ms, f.association_ms);
+    }
     mean_tracks += static_cast<double>(f.track_ids.size()) / static_cast<double>(frames.size());
     if (f.keyframe) keyframe_areas.push_back(f.sift_area);
     previous = std::move(f.track_ids);
@@ -224,25 +233,30 @@ int main(int argc, char** argv) {
   fs::path results = bench::default_results_dir();
   std::size_t timed_frames = 40;
   double length_mm = 20.0;
-  int tones = 1;
+  std::string tones = "14";  // simulated skin tones, one digit each ("0": none)
   UncoveredRegionOptions uncovered;
   std::string design_filter;  // design numbers to run, e.g. "134" (default: all)
+  bool print_keyframes = false;
+  FeatureTrackOptions tuned;  // the KLT designs' options but for what each design sets
   for (int i = 1; i + 1 < argc; i += 2) {
     if (std::strcmp(argv[i], "--session") == 0) session = argv[i + 1];
     else if (std::strcmp(argv[i], "--results") == 0) results = argv[i + 1];
     else if (std::strcmp(argv[i], "--frames") == 0) timed_frames = static_cast<std::size_t>(std::atoi(argv[i + 1]));
     else if (std::strcmp(argv[i], "--length-mm") == 0) length_mm = std::atof(argv[i + 1]);
-    else if (std::strcmp(argv[i], "--tones") == 0) tones = std::atoi(argv[i + 1]);
+    else if (std::strcmp(argv[i], "--tones") == 0) tones = argv[i + 1];
     else if (std::strcmp(argv[i], "--cell-px") == 0) uncovered.cell_px = std::atoi(argv[i + 1]);
     else if (std::strcmp(argv[i], "--min-per-cell") == 0) uncovered.min_tracks_per_cell = std::atoi(argv[i + 1]);
     else if (std::strcmp(argv[i], "--designs") == 0) design_filter = argv[i + 1];
+    else if (std::strcmp(argv[i], "--print-keyframes") == 0) print_keyframes = std::atoi(argv[i + 1]) != 0;
+    else if (std::strcmp(argv[i], "--max-new") == 0) tuned.keyframe_max_new_points = std::atoi(argv[i + 1]);
+    else if (std::strcmp(argv[i], "--relink-candidates") == 0) tuned.relink_max_candidates = std::atoi(argv[i + 1]);
   }
   cv::setNumThreads(1);  // the target is per core
 
   std::vector<BenchSession> sessions;
   if (fs::exists(session)) sessions.push_back(load_bundle(session));
-  for (const int tone : {1, 4})
-    if (tones != 0) sessions.push_back(simulate_tone(tone, length_mm));
+  for (const char tone : tones)
+    if (tone >= '1' && tone <= '4') sessions.push_back(simulate_tone(tone - '0', length_mm));
 
   bench::BenchReport report(
       "frontend_speed",
@@ -278,13 +292,13 @@ int main(int argc, char** argv) {
       if (&d != &designs.front() && !design_filter.empty() && design_filter.find(number) == std::string::npos) continue;
       FeatureOptions options;
       options.sift.image_scale = d.sift_scale;
-      FeatureTrackOptions tracking;
+      FeatureTrackOptions tracking = tuned;
       tracking.keyframe_uncovered_only = d.uncovered_only;
       tracking.uncovered = uncovered;
       double tracks = 0.0;
       std::vector<double> areas;
       const FrameTimes t =
-          d.klt ? time_klt(frames, s.camera, options, tracking, tracks, areas) : time_sift(frames, s.camera, options);
+          d.klt ? time_klt(frames, s.camera, options, tracking, tracks, areas, print_keyframes) : time_sift(frames, s.camera, options);
       const Accuracy a =
           planar_accuracy(s, options, d.klt ? PlanarFrontEnd::kKlt : PlanarFrontEnd::kSift, tracking);
       if (&d == &designs.front()) reference = a;

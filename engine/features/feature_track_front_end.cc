@@ -86,6 +86,56 @@ bool inside(const cv::Point2f& p, cv::Size image, int border) {
   return p.x >= border && p.y >= border && p.x <= image.width - 1 - border && p.y <= image.height - 1 - border;
 }
 
+// Fewest tracks two frames share for their median motion to be trusted.
+constexpr std::size_t kMinShared = 8;
+
+float median(std::vector<float>& v) {
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+// Pyramidal Lucas-Kanade between two frames' pyramids with the forward-backward check.
+struct FlowTracker {
+  const std::vector<cv::Mat>& before;
+  const std::vector<cv::Mat>& after;
+  const FeatureTrackOptions& options;
+  cv::Size image;
+  int border;
+
+  // Where each of `from` went (`to`); per point, whether the flow followed it both
+  // ways and it stays inside the border.
+  std::vector<char> track(const std::vector<cv::Point2f>& from, std::vector<cv::Point2f>& to) const {
+    std::vector<char> ok(from.size(), 0);
+    if (from.empty()) {
+      to.clear();
+      return ok;
+    }
+    const cv::Size win(options.window_px, options.window_px);
+    const cv::TermCriteria stop(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, options.max_iterations,
+                                options.epsilon_px);
+    std::vector<unsigned char> forward_ok, backward_ok;
+    std::vector<float> error;
+    cv::calcOpticalFlowPyrLK(before, after, from, to, forward_ok, error, win, options.pyramid_levels, stop);
+    // Back only the points the forward pass kept (each point's flow is independent of
+    // the others', so the result is the same): after a jump most are lost already.
+    std::vector<std::size_t> checked;
+    std::vector<cv::Point2f> there, back;
+    for (std::size_t i = 0; i < from.size(); ++i) {
+      if (!forward_ok[i] || !inside(to[i], image, border)) continue;
+      checked.push_back(i);
+      there.push_back(to[i]);
+      back.push_back(from[i]);  // the start is the best guess of the way back
+    }
+    if (checked.empty()) return ok;
+    cv::calcOpticalFlowPyrLK(after, before, there, back, backward_ok, error, win, options.pyramid_levels, stop,
+                             cv::OPTFLOW_USE_INITIAL_FLOW);
+    for (std::size_t j = 0; j < checked.size(); ++j) {
+      ok[checked[j]] = backward_ok[j] && cv::norm(back[j] - from[checked[j]]) <= options.max_forward_backward_px;
+    }
+    return ok;
+  }
+};
+
 }  // namespace
 
 std::string FeatureTrackOptions::check() const {
@@ -104,6 +154,9 @@ std::string FeatureTrackOptions::check() const {
   if (!(min_track_distance_px >= 0.0)) return "min_track_distance_px must be 0 or positive";
   if (max_tracks < 0) return "max_tracks must be 0 (no limit) or positive";
   if (max_tracks > 0 && max_tracks < min_tracks) return "max_tracks must be 0 or at least min_tracks";
+  if (keyframe_max_new_points < 0) return "keyframe_max_new_points must be 0 (no limit) or positive";
+  if (relink_max_candidates < 0) return "relink_max_candidates must be 0 (all) or positive";
+  if (!(describe_separately_above >= 0.0)) return "describe_separately_above must be 0 or positive";
   if (std::string bad = uncovered.check(); !bad.empty()) return "uncovered." + bad;
   if (uncovered_margin_px < 0 || uncovered_margin_px > 200) return "uncovered_margin_px must be in [0, 200]";
   if (std::string bad = relink.check(); !bad.empty()) return "relink." + bad;
@@ -126,6 +179,7 @@ void FeatureTrackFrontEnd::reset() {
   keyframe_coverage_ = 0.0;
   keyframe_cells_.clear();
   keyframe_positions_.clear();
+  keyframe_density_ = -1.0;
 }
 
 TrackedFeatures FeatureTrackFrontEnd::next(const cv::Mat& frame) {
@@ -150,22 +204,15 @@ TrackedFeatures FeatureTrackFrontEnd::next(const cv::Mat& frame) {
                               win, tracking_.pyramid_levels);
   const int border = extractor_.options().border_px;
   if (has_previous_ && previous_.features.size() > 0) {
-    std::vector<cv::Point2f> from, to, back;
+    const FlowTracker flow{previous_pyramid_, pyramid, tracking_, prepared.size(), border};
+    std::vector<cv::Point2f> from;
     for (const cv::KeyPoint& k : previous_.features.keypoints) from.push_back(k.pt);
-    std::vector<unsigned char> forward_ok, backward_ok;
-    std::vector<float> error;
-    const cv::TermCriteria stop(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, tracking_.max_iterations,
-                                tracking_.epsilon_px);
-    cv::calcOpticalFlowPyrLK(previous_pyramid_, pyramid, from, to, forward_ok, error, win, tracking_.pyramid_levels,
-                             stop);
-    back = from;  // the start is the best guess of the way back
-    cv::calcOpticalFlowPyrLK(pyramid, previous_pyramid_, to, back, backward_ok, error, win, tracking_.pyramid_levels,
-                             stop, cv::OPTFLOW_USE_INITIAL_FLOW);
+    std::vector<cv::Point2f> to;
+    const std::vector<char> ok = flow.track(from, to);
     const FrameFeatures& before = previous_.features;
     std::vector<int> kept;
     for (std::size_t i = 0; i < from.size(); ++i) {
-      if (!forward_ok[i] || !backward_ok[i] || !inside(to[i], prepared.size(), border)) continue;
-      if (cv::norm(back[i] - from[i]) > tracking_.max_forward_backward_px) continue;
+      if (!ok[i]) continue;
       cv::KeyPoint k = before.keypoints[i];
       k.pt = to[i];
       out.features.keypoints.push_back(k);
@@ -204,62 +251,114 @@ TrackedFeatures FeatureTrackFrontEnd::next(const cv::Mat& frame) {
 void FeatureTrackFrontEnd::add_keyframe_points(const cv::Mat& prepared, bool relink, TrackedFeatures& out) {
   out.keyframe = true;
   frames_since_keyframe_ = 0;
+  const FeatureOptions& features = extractor_.options();
+  const cv::Size size = prepared.size();
   auto start = Clock::now();
-  FrameFeatures sift;
+  std::vector<cv::Rect> regions = {cv::Rect(0, 0, size.width, size.height)};
   if (tracking_.keyframe_uncovered_only && !relink && !out.features.keypoints.empty()) {
     std::vector<cv::Point2f> tracks;
     tracks.reserve(out.features.size());
     for (const cv::KeyPoint& k : out.features.keypoints) tracks.push_back(k.pt);
-    const std::vector<cv::Rect> regions = search_regions(tracks, out.track_ids, prepared.size());
-    out.sift_area = area_fraction(regions, prepared.size());
-    sift = sift_in_regions(prepared, regions, extractor_.options().sift, extractor_.options().border_px,
-                           tracking_.uncovered_margin_px);
-  } else {
-    sift = extractor_.extract_prepared(prepared);
-    out.sift_area = 1.0;
+    regions = search_regions(tracks, out.track_ids, size);
   }
+  out.sift_area = area_fraction(regions, size);
+  // As many new points as max_tracks and keyframe_max_new_points leave room for.
+  std::size_t room = SIZE_MAX;
+  if (tracking_.max_tracks > 0) {
+    const std::size_t limit = static_cast<std::size_t>(tracking_.max_tracks);
+    room = limit > out.track_ids.size() ? limit - out.track_ids.size() : 0;
+  }
+  // The cap is for keyframes that top up live tracks; a start from nothing fills up.
+  if (tracking_.keyframe_max_new_points > 0 && !relink && !out.features.keypoints.empty())
+    room = std::min(room, static_cast<std::size_t>(tracking_.keyframe_max_new_points));
+  // Describe in the detection's pass unless the last keyframe's density of points
+  // predicts that more would go undescribed than a second pyramid costs.
+  const double searched_px = out.sift_area * size.area();
+  bool one_pass = false;
+  if (keyframe_density_ >= 0.0) {
+    std::size_t wanted = room;
+    if (relink) wanted = tracking_.relink_max_candidates > 0 ? static_cast<std::size_t>(tracking_.relink_max_candidates) : SIZE_MAX;
+    const double expected = keyframe_density_ * searched_px;
+    const double surplus = expected - std::min(expected, static_cast<double>(wanted));
+    one_pass = surplus <= tracking_.describe_separately_above * searched_px / 1e5;
+  }
+  const RegionKeypoints sift = detect_sift_in_regions(prepared, regions, features.sift, features.border_px,
+                                                      tracking_.uncovered_margin_px, one_pass);
+  out.detected = static_cast<int>(sift.size());
+  if (searched_px > 0.0) keyframe_density_ = static_cast<double>(sift.size()) / searched_px;
   out.sift_ms = ms_since(start);
 
+  // Choose the points to keep before describing any: re-linked ones first (they
+  // continue tracks), then new ones where no track is (the skin that came into view),
+  // then the rest, each strongest first (the detector's order), none within
+  // min_track_distance_px of another track, as many as max_tracks and
+  // keyframe_max_new_points leave room for. Only a re-link describes more: the
+  // strongest relink_max_candidates, to match them to the lost tracks.
   start = Clock::now();
-  const std::size_t n = sift.size();
-  std::vector<std::int64_t> ids(n, -1);
-  if (relink && previous_.features.size() > 1 && n > 0) {
+  std::vector<int> candidates;
+  std::vector<std::int64_t> candidate_ids;
+  cv::Mat candidate_descriptors;
+  const bool relinking = relink && previous_.features.size() > 1 && sift.size() > 0;
+  if (relinking) {
+    std::size_t n = sift.size();
+    if (tracking_.relink_max_candidates > 0) n = std::min(n, static_cast<std::size_t>(tracking_.relink_max_candidates));
+    candidates.resize(n);
+    for (std::size_t i = 0; i < n; ++i) candidates[i] = static_cast<int>(i);
+    const auto describe_start = Clock::now();
+    candidate_descriptors = describe_sift_points(prepared, sift, candidates, features.sift);
+    out.describe_ms += ms_since(describe_start);
+    candidate_ids.assign(n, -1);
     // Ids of tracks the flow still has must not be given twice.
     std::unordered_map<std::int64_t, char> carried;
     for (const std::int64_t id : out.track_ids) carried[id] = 1;
-    for (const cv::DMatch& m : match_descriptors(sift.descriptors, previous_.features.descriptors, tracking_.relink)) {
+    for (const cv::DMatch& m : match_descriptors(candidate_descriptors, previous_.features.descriptors, tracking_.relink)) {
       const std::int64_t id = previous_.track_ids[static_cast<std::size_t>(m.trainIdx)];
-      if (carried.emplace(id, 1).second) ids[static_cast<std::size_t>(m.queryIdx)] = id;
+      if (carried.emplace(id, 1).second) candidate_ids[static_cast<std::size_t>(m.queryIdx)] = id;
     }
+  } else {
+    candidates.resize(sift.size());
+    for (std::size_t i = 0; i < sift.size(); ++i) candidates[i] = static_cast<int>(i);
   }
-  Occupancy occupied(prepared.size(), tracking_.min_track_distance_px);
+  Occupancy occupied(size, tracking_.min_track_distance_px);
   for (const cv::KeyPoint& k : out.features.keypoints) occupied.add(k.pt);
-  std::vector<int> added;
-  const std::size_t limit = tracking_.max_tracks > 0 ? static_cast<std::size_t>(tracking_.max_tracks) : SIZE_MAX;
-  // Re-linked points first (they continue tracks), then new ones where no track is
-  // (the skin that came into view), then the rest; each strongest first (the
-  // extractor's order).
-  const cv::Size size = prepared.size();
   const int gx = tracking_.coverage_grid_x, gy = tracking_.coverage_grid_y;
   const std::vector<char> covered = occupied_cells(out.features.keypoints, size, gx, gy);
+  std::vector<int> chosen;  // indices into candidates
   for (const int pass : {0, 1, 2}) {
-    for (std::size_t i = 0; i < n && out.track_ids.size() + added.size() < limit; ++i) {
-      const bool in_empty_cell = !covered[grid_cell(sift.keypoints[i].pt, size, gx, gy)];
-      const int wanted = ids[i] >= 0 ? 0 : in_empty_cell ? 1 : 2;
-      if (wanted != pass || !occupied.free(sift.keypoints[i].pt)) continue;
-      occupied.add(sift.keypoints[i].pt);
-      added.push_back(static_cast<int>(i));
+    for (std::size_t c = 0; c < candidates.size() && chosen.size() < room; ++c) {
+      const cv::KeyPoint& k = sift.keypoints[static_cast<std::size_t>(candidates[c])];
+      const bool in_empty_cell = !covered[grid_cell(k.pt, size, gx, gy)];
+      const int wanted = relinking && candidate_ids[c] >= 0 ? 0 : in_empty_cell ? 1 : 2;
+      if (wanted != pass || !occupied.free(k.pt)) continue;
+      occupied.add(k.pt);
+      chosen.push_back(static_cast<int>(c));
     }
   }
-  cv::Mat descriptors(static_cast<int>(out.track_ids.size() + added.size()), sift.descriptors.cols, sift.descriptors.type());
+  out.association_ms = ms_since(start) - out.describe_ms;
+
+  std::vector<std::int64_t> ids(chosen.size(), -1);
+  cv::Mat described(static_cast<int>(chosen.size()), 128, CV_32F);
+  if (relinking) {
+    for (std::size_t c = 0; c < chosen.size(); ++c) {
+      ids[c] = candidate_ids[static_cast<std::size_t>(chosen[c])];
+      candidate_descriptors.row(chosen[c]).copyTo(described.row(static_cast<int>(c)));
+    }
+    out.described = one_pass ? out.detected : static_cast<int>(candidates.size());
+  } else {
+    const auto describe_start = Clock::now();
+    described = describe_sift_points(prepared, sift, chosen, features.sift);
+    out.describe_ms = ms_since(describe_start);
+    out.described = one_pass ? out.detected : static_cast<int>(chosen.size());
+  }
+  start = Clock::now();
+  cv::Mat descriptors(static_cast<int>(out.track_ids.size() + chosen.size()), described.cols, described.type());
   if (!out.features.descriptors.empty()) out.features.descriptors.copyTo(descriptors.rowRange(0, out.features.descriptors.rows));
   int row = out.features.descriptors.rows;
-  for (const int i : added) {
-    const std::size_t s = static_cast<std::size_t>(i);
-    out.features.keypoints.push_back(sift.keypoints[s]);
-    sift.descriptors.row(i).copyTo(descriptors.row(row++));
-    if (ids[s] >= 0) {
-      out.track_ids.push_back(ids[s]);
+  for (std::size_t c = 0; c < chosen.size(); ++c) {
+    out.features.keypoints.push_back(sift.keypoints[static_cast<std::size_t>(candidates[static_cast<std::size_t>(chosen[c])])]);
+    described.row(static_cast<int>(c)).copyTo(descriptors.row(row++));
+    if (ids[c] >= 0) {
+      out.track_ids.push_back(ids[c]);
       ++out.relinked;
     } else {
       out.track_ids.push_back(next_id_++);
@@ -277,7 +376,7 @@ void FeatureTrackFrontEnd::add_keyframe_points(const cv::Mat& prepared, bool rel
   }
   keyframe_cells_ = cell_counts(positions, size, tracking_.uncovered);
   keyframe_coverage_ = grid_coverage(out.features.keypoints, size, gx, gy);
-  out.association_ms = ms_since(start);
+  out.association_ms += ms_since(start);
 }
 
 std::vector<cv::Rect> FeatureTrackFrontEnd::search_regions(const std::vector<cv::Point2f>& tracks,
@@ -291,12 +390,7 @@ std::vector<cv::Rect> FeatureTrackFrontEnd::search_regions(const std::vector<cv:
       dy.push_back(tracks[i].y - it->second.y);
     }
   }
-  constexpr std::size_t kMinShared = 8;
   if (dx.size() < kMinShared) return uncovered_regions(tracks, image, tracking_.uncovered);
-  const auto median = [](std::vector<float>& v) {
-    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
-    return v[v.size() / 2];
-  };
   return uncovered_regions(tracks, image, keyframe_cells_, cv::Point2f(median(dx), median(dy)), tracking_.uncovered);
 }
 

@@ -11,7 +11,8 @@
 // A new keyframe is taken every `keyframe_interval` frames, or sooner when the tracks
 // thin out or stop covering the image; its SIFT searches only where tracks no longer
 // cover the image (a few percent of a full-image SIFT's time on a steady sweep) and
-// its points start new tracks where none survive. When tracking is lost (a jump), the keyframe's descriptors are matched to
+// its points start new tracks where none survive; only the points it keeps are
+// described. When tracking is lost (a jump), the keyframe's descriptors are matched to
 // the previous frame's tracks so the ids carry on.
 //
 // Not thread-safe: one front end follows one frame sequence.
@@ -63,6 +64,18 @@ struct FeatureTrackOptions {
   double min_track_distance_px = 4.0;
   // Most tracks kept (0: no limit); bounds the flow's cost on very textured skin.
   int max_tracks = 800;
+  // Most new points a keyframe with live tracks adds (0: as many as max_tracks leaves
+  // room for; the first keyframe and one after a loss always fill up to max_tracks).
+  // Either way a keyframe chooses its points from SIFT's detections first and
+  // describes only those: on CLAHE skin SIFT finds thousands, and describing them all
+  // cost three times detecting them.
+  int keyframe_max_new_points = 0;
+  // Describing only the kept points costs a second Gaussian pyramid (about as much as
+  // 300 descriptors per 100,000 pixels searched); a keyframe describes in its
+  // detection's pass instead when the last keyframe's density of points predicts no
+  // more than this many points per 100,000 pixels left undescribed. The first
+  // keyframe describes separately (nothing to predict from).
+  double describe_separately_above = 300.0;
   // A keyframe with tracks still alive runs SIFT only on the rectangles they no
   // longer cover (with uncovered_margin_px of context), not on the whole image: the
   // view moved little since the last keyframe, so most of its skin is tracked
@@ -73,8 +86,13 @@ struct FeatureTrackOptions {
   UncoveredRegionOptions uncovered;
   int uncovered_margin_px = 16;
   // Descriptor matching that re-links a keyframe to the previous frame's tracks when
-  // fewer than min_tracks survived the flow.
+  // fewer than min_tracks survived the flow: the strongest relink_max_candidates
+  // points found (0: all) are described and matched. Simulated light skin has 8000
+  // points a frame under CLAHE, and all cost ~0.5 s; but 2500 raised the planar error
+  // of a simulated 20 mm sweep from 0.33 to 0.45 mm (1500: 10 mm tone 1 from 0.28 to
+  // 0.77 mm), so all is the default.
   MatchOptions relink;
+  int relink_max_candidates = 0;
 
   std::string check() const;
 };
@@ -89,10 +107,15 @@ struct TrackedFeatures {
   int relinked = 0;  // tracks the flow lost that descriptor matching recovered
   int born = 0;      // new tracks from this keyframe's SIFT
   double sift_area = 0.0;  // fraction of the image the keyframe's SIFT searched
+  int detected = 0;        // SIFT points the keyframe's search found
+  int described = 0;       // of those, the ones described (the kept ones, or all in one pass)
   // Stage times of this frame: milliseconds of the calling thread's CPU time (with
   // OpenCV on one thread, one core's work; waiting for a core is not counted).
-  double grey_ms = 0.0, clahe_ms = 0.0, flow_ms = 0.0, sift_ms = 0.0, association_ms = 0.0;
-  double total_ms() const { return grey_ms + clahe_ms + flow_ms + sift_ms + association_ms; }
+  // sift_ms is the keyframe's detection (and description when done in one pass),
+  // describe_ms its separate description, association_ms
+  // choosing points, re-linking, id bookkeeping and undistortion.
+  double grey_ms = 0.0, clahe_ms = 0.0, flow_ms = 0.0, sift_ms = 0.0, describe_ms = 0.0, association_ms = 0.0;
+  double total_ms() const { return grey_ms + clahe_ms + flow_ms + sift_ms + describe_ms + association_ms; }
 };
 
 class FeatureTrackFrontEnd {
@@ -128,6 +151,7 @@ class FeatureTrackFrontEnd {
   // search is planned against.
   std::vector<int> keyframe_cells_;
   std::unordered_map<std::int64_t, cv::Point2f> keyframe_positions_;
+  double keyframe_density_ = -1.0;  // SIFT points per pixel the last keyframe searched (-1: none yet)
   std::int64_t next_id_ = 0;
 };
 

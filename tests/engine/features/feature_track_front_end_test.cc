@@ -246,6 +246,115 @@ TEST(FeatureTrackFrontEnd, KeyframesSearchOnlyWhereTracksAreMissingYetKeepTheTra
   EXPECT_LT(drift[0], drift[1] * 1.2 + 0.01);
 }
 
+TEST(FeatureTrackFrontEnd, AKeyframeDescribesOnlyThePointsItKeeps) {
+  const cv::Mat base = texture(9);
+  FeatureTrackOptions options;
+  options.max_tracks = 300;
+  FeatureTrackFrontEnd front_end(FeatureOptions{}, options, camera());
+  const TrackedFeatures first = front_end.next(view(base, motion(0, 0, 0)));
+  std::printf("[ measure ] first keyframe: %d SIFT points found, %d described, %zu tracks\n", first.detected,
+              first.described, first.track_ids.size());
+  ASSERT_GT(first.detected, 3 * options.max_tracks);  // enough that describing all would be waste
+  EXPECT_EQ(first.described, static_cast<int>(first.track_ids.size()));
+  EXPECT_EQ(first.described, options.max_tracks);
+  EXPECT_EQ(first.features.descriptors.rows, options.max_tracks);
+  // Chosen strongest first (every cell is empty on the first frame).
+  for (std::size_t i = 1; i < first.features.size(); ++i)
+    EXPECT_GE(first.features.keypoints[i - 1].response, first.features.keypoints[i].response);
+}
+
+TEST(FeatureTrackFrontEnd, CappedKeyframesDescribeAtMostTheCapAndTrackAsAccuratelyAsUncapped) {
+  const cv::Mat base = texture(10);
+  constexpr double kStepPx = 12.0;  // to the left: new skin enters on the right
+  constexpr int kCap = 50;
+  double drift[2] = {0.0, 0.0};
+  std::size_t tracks[2] = {0, 0};
+  for (const bool capped : {true, false}) {
+    FeatureTrackOptions options;
+    options.keyframe_interval = 4;
+    options.keyframe_max_new_points = capped ? kCap : 0;
+    FeatureTrackFrontEnd front_end(FeatureOptions{}, options, camera());
+    std::vector<TrackedFeatures> frames;
+    std::vector<cv::Matx23d> motions;
+    int later_keyframes = 0, most_described = 0, detected = 0;
+    for (int k = 0; k <= 16; ++k) {
+      motions.push_back(motion(-kStepPx * k, 0.4 * k, 0.1 * k));
+      frames.push_back(front_end.next(view(base, motions.back())));
+      const TrackedFeatures& f = frames.back();
+      if (k == 0 || !f.keyframe) continue;
+      ++later_keyframes;
+      most_described = std::max(most_described, f.described);
+      detected += f.detected;
+      EXPECT_EQ(f.described, f.born) << "frame " << k;  // nothing described is thrown away
+      EXPECT_EQ(f.relinked, 0) << "frame " << k;        // the tracks were never lost
+    }
+    ASSERT_GE(later_keyframes, 3);
+    const int u = capped ? 0 : 1;
+    drift[u] = drift_since_birth(frames, motions);
+    tracks[u] = frames.back().track_ids.size();
+    std::printf("[ measure ] %s: %d later keyframes found %d SIFT points, described at most %d each; %zu tracks at the "
+                "end, %.3f px from the truth since birth\n",
+                capped ? "capped" : "uncapped", later_keyframes, detected, most_described, tracks[u], drift[u]);
+    if (capped) EXPECT_LE(most_described, kCap);
+    else EXPECT_GT(most_described, kCap);
+  }
+  EXPECT_LT(drift[0], 0.15);
+  EXPECT_LT(std::abs(drift[0] - drift[1]), 0.02);
+  EXPECT_GT(tracks[0], tracks[1] * 8 / 10);
+}
+
+TEST(FeatureTrackFrontEnd, DescribingInTheDetectionPassGivesTheTracksDescribingOnlyTheKeptGives) {
+  const cv::Mat base = texture(11);
+  std::vector<TrackedFeatures> runs[2];
+  for (const bool one_pass : {true, false}) {
+    FeatureTrackOptions options;
+    options.keyframe_interval = 3;
+    options.describe_separately_above = one_pass ? 1e9 : 0.0;
+    FeatureTrackFrontEnd front_end(FeatureOptions{}, options, camera());
+    for (int k = 0; k <= 9; ++k) runs[one_pass ? 0 : 1].push_back(front_end.next(view(base, motion(-9.0 * k, 1.0 * k, 0))));
+  }
+  int keyframes = 0;
+  for (std::size_t f = 0; f < runs[0].size(); ++f) {
+    const TrackedFeatures &a = runs[0][f], &b = runs[1][f];
+    ASSERT_EQ(a.track_ids, b.track_ids) << "frame " << f;
+    for (std::size_t i = 0; i < a.track_ids.size(); ++i) ASSERT_EQ(a.features.keypoints[i].pt, b.features.keypoints[i].pt);
+    // The same descriptors but where a crop held no point of SIFT's upsampled octave
+    // to start the separate description's pyramid from: then close, not equal.
+    std::size_t equal = 0;
+    for (int r = 0; r < a.features.descriptors.rows; ++r) {
+      const double d = cv::norm(a.features.descriptors.row(r), b.features.descriptors.row(r));
+      equal += d == 0.0 ? 1 : 0;
+      ASSERT_LT(d, 0.1 * cv::norm(a.features.descriptors.row(r))) << "frame " << f << " row " << r;
+    }
+    EXPECT_GE(equal, a.track_ids.size() * 95 / 100) << "frame " << f;
+    if (f == 0 || !a.keyframe) continue;
+    ++keyframes;
+    EXPECT_EQ(a.described, a.detected) << "frame " << f;  // one pass describes all it finds
+    EXPECT_EQ(b.described, b.born) << "frame " << f;      // the other only what it keeps
+  }
+  EXPECT_GE(keyframes, 2);
+}
+
+TEST(FeatureTrackFrontEnd, ARelinkDescribesOnlyItsStrongestCandidatesYetRelinksTheJump) {
+  const cv::Mat base = texture(7);
+  FeatureTrackOptions options;
+  options.relink_max_candidates = 1500;
+  FeatureTrackFrontEnd front_end(FeatureOptions{}, options, camera());
+  const cv::Matx23d M0 = motion(0, 0, 0), M1 = motion(-180.0, 0, 0);
+  const TrackedFeatures first = front_end.next(view(base, M0));
+  const TrackedFeatures second = front_end.next(view(base, M1));
+  std::printf("[ measure ] jump: %d SIFT points found, %d described, %d relinked\n", second.detected, second.described,
+              second.relinked);
+  ASSERT_TRUE(second.keyframe);
+  ASSERT_GT(second.detected, options.relink_max_candidates);
+  EXPECT_EQ(second.described, options.relink_max_candidates);
+  EXPECT_GT(second.relinked, 100);
+  std::size_t close = 0;
+  const std::vector<double> errors = track_errors(first, M0, second, M1);
+  for (double e : errors) close += e < 1.5 ? 1 : 0;
+  EXPECT_GT(close, errors.size() * 85 / 100);
+}
+
 TEST(FeatureTrackFrontEnd, NoMotionKeepsEveryTrackAndKeyframesOnlyOnInterval) {
   const cv::Mat base = texture(6);
   FeatureTrackOptions options;
@@ -292,6 +401,15 @@ TEST(FeatureTrackFrontEnd, BadOptionsAndFramesAreRefusedByName) {
   options = {};
   options.uncovered.cell_px = 0;
   EXPECT_NE(options.check().find("uncovered.cell_px"), std::string::npos);
+  options = {};
+  options.keyframe_max_new_points = -1;
+  EXPECT_NE(options.check().find("keyframe_max_new_points"), std::string::npos);
+  options = {};
+  options.relink_max_candidates = -5;
+  EXPECT_NE(options.check().find("relink_max_candidates"), std::string::npos);
+  options = {};
+  options.describe_separately_above = -1.0;
+  EXPECT_NE(options.check().find("describe_separately_above"), std::string::npos);
   options = {};
   options.uncovered_margin_px = -1;
   EXPECT_NE(options.check().find("uncovered_margin_px"), std::string::npos);

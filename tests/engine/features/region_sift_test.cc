@@ -2,8 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "engine/core/error.h"
 #include "engine/features/contrast_enhancement.h"
 
 namespace skinmap {
@@ -58,6 +60,50 @@ TEST(RegionSift, FindsWhatWholeImageSiftFindsInsideTheRegions) {
   EXPECT_LT(part.size(), expected * 115 / 100);
   // Strongest first, as the extractor orders them.
   for (std::size_t i = 1; i < part.size(); ++i) EXPECT_GE(part.keypoints[i - 1].response, part.keypoints[i].response);
+}
+
+TEST(RegionSift, DescribingChosenPointsGivesTheDescriptorsDescribingAllGives) {
+  const cv::Mat image = textured_image();
+  const SiftOptions sift;
+  const std::vector<cv::Rect> regions = {cv::Rect(0, 0, 320, 480), cv::Rect(320, 0, 320, 480)};
+  const RegionKeypoints detected = detect_sift_in_regions(image, regions, sift, 8, 16);
+  ASSERT_GT(detected.size(), 400u);
+  ASSERT_EQ(detected.crop_index.size(), detected.size());
+  ASSERT_EQ(detected.in_crop.size(), detected.size());
+  for (std::size_t i = 1; i < detected.size(); ++i)
+    EXPECT_GE(detected.keypoints[i - 1].response, detected.keypoints[i].response);
+  const FrameFeatures all = sift_in_regions(image, regions, sift, 8, 16);
+  ASSERT_EQ(all.size(), detected.size());
+  // Every fifth point, weakest first: the rows follow `chosen`, not the detector.
+  std::vector<int> chosen;
+  for (int i = static_cast<int>(detected.size()) - 1; i >= 0; i -= 5) chosen.push_back(i);
+  const cv::Mat described = describe_sift_points(image, detected, chosen, sift);
+  ASSERT_EQ(described.rows, static_cast<int>(chosen.size()));
+  // Exactly, though the weakest points lie mostly in the coarser octaves.
+  for (std::size_t r = 0; r < chosen.size(); ++r)
+    ASSERT_EQ(cv::norm(described.row(static_cast<int>(r)), all.descriptors.row(chosen[r]), cv::NORM_INF), 0.0) << r;
+  // And as OpenCV describes them when detecting.
+  const FrameFeatures one_pass = [&] {
+    cv::Mat mask(image.size(), CV_8U, cv::Scalar(0));
+    mask(cv::Rect(8, 8, 624, 464)).setTo(255);
+    FrameFeatures f;
+    cv::SIFT::create()->detectAndCompute(image, mask, f.keypoints, f.descriptors);
+    return f;
+  }();
+  const RegionKeypoints detected_whole = detect_sift_in_regions(image, {cv::Rect(0, 0, 640, 480)}, sift, 8, 16);
+  ASSERT_EQ(detected_whole.size(), one_pass.size());
+  std::vector<int> weak = {static_cast<int>(detected_whole.size()) - 1};
+  const cv::Mat weakest = describe_sift_points(image, detected_whole, weak, sift);
+  bool found = false;
+  for (std::size_t i = 0; i < one_pass.size() && !found; ++i) {
+    const cv::KeyPoint& k = one_pass.keypoints[i];
+    const cv::KeyPoint& w = detected_whole.keypoints.back();
+    if (k.pt == w.pt && k.angle == w.angle && k.size == w.size)
+      found = cv::norm(one_pass.descriptors.row(static_cast<int>(i)), weakest, cv::NORM_INF) == 0.0;
+  }
+  EXPECT_TRUE(found) << "the weakest point alone is described as one-pass SIFT describes it";
+  EXPECT_THROW(describe_sift_points(image, detected, {static_cast<int>(detected.size())}, sift), Error);
+  EXPECT_EQ(describe_sift_points(image, detected, {}, sift).rows, 0);
 }
 
 TEST(RegionSift, NoRegionsNoPointsButTheDescriptorShape) {
