@@ -4,6 +4,8 @@
 // same run: the thesis' scheme (marker only where tracking starts, no re-anchoring).
 //
 // Usage: bench_planar [--length-mm L] [--seed N] [--results DIR]
+//   diagnostics: [--path linear|tilt|rotation (only that sweep)] [--per-frame 1 (each frame's
+//   error and marker use on stderr)]
 #include <cstdio>
 #include <cstring>
 
@@ -22,7 +24,7 @@ struct Errors {
   int tracked = 0;
 };
 
-Errors evaluate(const PlanarTrackingResult& result, const SimulatedScene& scene) {
+Errors evaluate(const PlanarTrackingResult& result, const SimulatedScene& scene, bool per_frame) {
   Errors e;
   const Rigid3& image = scene.camera_from_image();
   std::size_t first = 0;
@@ -40,6 +42,11 @@ Errors evaluate(const PlanarTrackingResult& result, const SimulatedScene& scene)
     e.max_mm = std::max(e.max_mm, mm);
     e.max_deg = std::max(e.max_deg, deg);
     last_error = mm;
+    if (per_frame) {
+      const PlanarFrameResult& f = result.frames[i];
+      std::fprintf(stderr, "  frame %3zu  %.3f mm %.3f deg  inliers %4d / %4d  %s\n", i, mm, deg, f.inliers, f.matches,
+                   f.marker_anchored ? "marker" : "");
+    }
     ++e.tracked;
     if (i > first) {
       e.travel_mm += (scene.world_from_camera(i).translation - scene.world_from_camera(i - 1).translation).norm();
@@ -57,10 +64,14 @@ int main(int argc, char** argv) {
   double length_mm = 60.0;
   std::uint32_t seed = 7;
   std::filesystem::path results = bench::default_results_dir();
+  std::string only_path;
+  bool per_frame = false;
   for (int i = 1; i + 1 < argc; i += 2) {
     if (std::strcmp(argv[i], "--length-mm") == 0) length_mm = std::atof(argv[i + 1]);
     else if (std::strcmp(argv[i], "--seed") == 0) seed = static_cast<std::uint32_t>(std::atoi(argv[i + 1]));
     else if (std::strcmp(argv[i], "--results") == 0) results = argv[i + 1];
+    else if (std::strcmp(argv[i], "--path") == 0) only_path = argv[i + 1];
+    else if (std::strcmp(argv[i], "--per-frame") == 0) per_frame = std::atoi(argv[i + 1]) != 0;
   }
   bench::BenchReport report("planar_tracking",
                             "Planar tracking on simulated planar natural skin with the 3 mm marker: image pose errors "
@@ -73,15 +84,16 @@ int main(int argc, char** argv) {
     options.seed = seed;
     options.path.type = path;
     options.path.length_mm = length_mm;
-    const SimulatedScene scene(options);
     const std::string name = to_string(path);
+    if (!only_path.empty() && name != only_path) continue;
+    const SimulatedScene scene(options);
     for (const bool reanchor : {false, true}) {
       SceneCameraFrames frames(scene);
       PlanarTrackerOptions tracker;
       tracker.marker_size_mm = options.marker_size_mm;
       tracker.reanchor = reanchor;
       const PlanarTrackingResult result = track_planar(frames, scene.camera(), tracker, Progress::none());
-      const Errors e = evaluate(result, scene);
+      const Errors e = evaluate(result, scene, per_frame);
       const std::string label = name + (reanchor ? " (ours, re-anchored)" : " (thesis scheme, baseline)");
       const std::string baseline = reanchor ? name + " (thesis scheme, baseline): mean translation error" : "";
       report.add({label + ": frames tracked", static_cast<double>(e.tracked), "frames", "",
@@ -94,6 +106,7 @@ int main(int argc, char** argv) {
       std::printf("%-34s tracked %3d/%zu  mean %.3f max %.3f mm  mean %.3f max %.3f deg  drift %.3f mm/10mm (travel %.1f mm)\n",
                   label.c_str(), e.tracked, result.frames.size(), e.mean_mm, e.max_mm, e.mean_deg, e.max_deg,
                   e.drift_per_10mm, e.travel_mm);
+      std::fflush(stdout);
     }
   }
   report.write(results);

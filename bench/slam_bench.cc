@@ -5,18 +5,26 @@
 // Baseline in the same run: the same sessions with loop closure and the final global
 // bundle adjustment off (the thesis' incremental scheme).
 //
+// Beside it, the same full runs with the other frame stream (SIFT on every frame against
+// Lucas-Kanade between SIFT keyframes, SlamOptions::stream), for speed against accuracy.
+//
 // Usage: bench_slam [--quick] [--only NAME] [--length-mm L] [--seed N] [--results DIR]
 //                   [--marker-gamma G] [--flat-skin]
+// `--only lower-leg` runs the speed case alone.
 // Development aids (environment): SKINMAP_BENCH_SESSION=DIR evaluates one recorded
 // session with ground truth; SKINMAP_BENCH_NO_BASELINE skips the baseline runs;
 // SKINMAP_BENCH_DEBUG prints per-window scale and per-frame errors;
 // SKINMAP_BENCH_NO_RELOCALIZATION skips the relocalization figures;
+// SKINMAP_BENCH_NO_STREAM_COMPARISON skips the other frame stream's runs;
+// SKINMAP_BENCH_NO_FEATURES_ALONE skips the lower-leg scan's SIFT-alone baseline and
+// SKINMAP_BENCH_SPEED_STREAM=sift|klt runs it with one stream only;
 // SKINMAP_BENCH_MARKER_CHECK only compares the detected marker with its true projection. --marker-gamma G
 // and --flat-skin override the marker's edge gamma and skin model (bisecting the scale).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <cstring>
 #include <fstream>
 #include <thread>
@@ -64,6 +72,7 @@ void there_and_back_case(bench::BenchReport& report, std::uint32_t seed, double 
   for (const bool loops : {false, true}) {
     ThereAndBack frames(scene);
     SlamOptions options;
+    options.stream = FrameStreamKind::kSiftEveryFrame;  // as the unlabelled rows elsewhere
     options.marker_size_mm = simulation.marker_size_mm;
     options.loop_closure.enabled = loops;
     const SlamResult slam = run_skin_slam(frames, scene.camera(), options, Progress::none());
@@ -105,9 +114,24 @@ class MemoryFrames : public CameraFrameSource {
   std::vector<cv::Mat> frames_;
 };
 
+// Process CPU time (all threads), seconds: on the shared machine a fairer figure than
+// wall time for comparing two runs.
+double process_cpu_seconds() { return static_cast<double>(std::clock()) / CLOCKS_PER_SEC; }
+
+std::string stream_name(FrameStreamKind kind) {
+  return kind == FrameStreamKind::kTrackedKeyframes ? "Lucas-Kanade stream" : "SIFT on every frame";
+}
+
+// Rows without a stream in their name are SIFT on every frame, whatever SlamOptions'
+// default, so that they stay comparable with earlier runs; the Lucas-Kanade stream's
+// rows are labelled.
+constexpr FrameStreamKind kMainStream = FrameStreamKind::kSiftEveryFrame;
+constexpr FrameStreamKind kComparisonStream = FrameStreamKind::kTrackedKeyframes;
+
 // The thesis' lower-leg scan (table 6.1): 430 frames over ~111 mm. Reports the whole
 // reconstruction's wall time against feature extraction alone on the same frames and
-// threads (the floor any SIFT-based SLAM pays), and the map's memory.
+// threads (the floor any SIFT-on-every-frame SLAM pays), with either frame stream, the
+// stage times, the trajectory error against ground truth, and the map's memory.
 void speed_case(bench::BenchReport& report, std::uint32_t seed) {
   SimulationOptions simulation;
   simulation.seed = seed;
@@ -116,45 +140,106 @@ void speed_case(bench::BenchReport& report, std::uint32_t seed) {
   simulation.path.speed_mm_s = 2.6;
   const SimulatedScene scene(simulation);
   MemoryFrames frames(scene);
-  SlamOptions options;
-  options.marker_size_mm = simulation.marker_size_mm;
-  auto start = std::chrono::steady_clock::now();
-  const FeatureExtractor extractor(options.features, scene.camera());
-  {
+  const std::string label = "lower-leg-like scan (" + std::to_string(frames.size()) + " frames, 111 mm)";
+  const SlamOptions defaults;
+  if (std::getenv("SKINMAP_BENCH_NO_FEATURES_ALONE") == nullptr) {
+    const auto start = std::chrono::steady_clock::now();
+    const FeatureExtractor extractor(defaults.features, scene.camera());
     std::vector<std::thread> pool;
-    for (int t = 0; t < options.threads; ++t) {
+    for (int t = 0; t < defaults.threads; ++t) {
       pool.emplace_back([&, t] {
-        for (std::size_t i = static_cast<std::size_t>(t); i < frames.size(); i += static_cast<std::size_t>(options.threads)) {
+        for (std::size_t i = static_cast<std::size_t>(t); i < frames.size(); i += static_cast<std::size_t>(defaults.threads)) {
           extractor.extract(frames.camera_frame(i));
         }
       });
     }
     for (std::thread& t : pool) t.join();
+    const double features_only = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    std::printf("%s: SIFT features alone %.1f s\n", label.c_str(), features_only);
+    report.add({label + ": SIFT features alone, 2 threads", features_only, "s", "", "baseline, same frames"});
   }
-  const double features_only = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  start = std::chrono::steady_clock::now();
-  const SlamResult slam = run_skin_slam(frames, scene.camera(), options, Progress::none());
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  int tracked = 0;
-  for (const SlamFrame& f : slam.frames) tracked += f.tracked ? 1 : 0;
-  const double per_1000 = 1000.0 * static_cast<double>(slam.map_bytes) / std::max<std::size_t>(1, slam.map.valid_point_count());
-  const std::string label = "lower-leg-like scan (" + std::to_string(frames.size()) + " frames, 111 mm)";
-  std::printf("%s: %.1f s (features alone %.1f s), tracked %d, keyframes %d, points %zu, map %.1f MB (%.2f MB per 1000 points)\n",
-              label.c_str(), seconds, features_only, tracked, slam.map.keyframe_count(), slam.map.valid_point_count(),
-              slam.map_bytes / 1e6, per_1000 / 1e6);
-  const SlamStageTimes& t = slam.times;
-  std::printf("    stages: features %.1f init %.1f tracking %.1f mapping %.1f loops %.1f global BA %.1f refine %.1f s\n",
-              t.features, t.initialization, t.tracking, t.mapping, t.loop_closure, t.global_adjustment, t.final_refinement);
-  report.add({label + ": SIFT features alone, 2 threads", features_only, "s", "", "baseline, same frames"});
-  report.add_with_ratio({label + ": whole reconstruction, 2 threads", seconds, "s",
-                         label + ": SIFT features alone, 2 threads", "target <= 15 s"});
-  report.add({label + ": tracking", t.tracking, "s", "", ""});
-  report.add({label + ": mapping (keyframes, local bundle adjustment)", t.mapping, "s", "", ""});
-  report.add({label + ": loop closure", t.loop_closure, "s", "", ""});
-  report.add({label + ": global bundle adjustment", t.global_adjustment, "s", "", ""});
-  report.add({label + ": map memory per 1000 points", per_1000 / 1e6, "MB", "",
-              "keyframe features (2500 SIFT descriptors each) dominate"});
-  report.add({label + ": tracked frames", 100.0 * tracked / static_cast<double>(frames.size()), "%", "", ""});
+  std::string full_sift_label;
+  for (const FrameStreamKind kind : {FrameStreamKind::kSiftEveryFrame, FrameStreamKind::kTrackedKeyframes}) {
+    if (const char* only = std::getenv("SKINMAP_BENCH_SPEED_STREAM"); only != nullptr && std::string(only) != to_string(kind)) {
+      continue;  // development aid: one stream alone (sift or klt)
+    }
+    SlamOptions options;
+    options.marker_size_mm = simulation.marker_size_mm;
+    options.stream = kind;
+    const double cpu_start = process_cpu_seconds();
+    const auto start = std::chrono::steady_clock::now();
+    const SlamResult slam = run_skin_slam(frames, scene.camera(), options, Progress::none());
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double cpu = process_cpu_seconds() - cpu_start;
+    int tracked = 0;
+    std::vector<std::optional<Rigid3>> estimated;
+    std::vector<Rigid3> truth;
+    for (std::size_t i = 0; i < slam.frames.size(); ++i) {
+      const SlamFrame& f = slam.frames[i];
+      tracked += f.tracked ? 1 : 0;
+      estimated.push_back(f.tracked ? std::optional<Rigid3>(f.camera_from_world.inverse() * scene.camera_from_image())
+                                    : std::nullopt);
+      truth.push_back(scene.world_from_image(i));
+    }
+    const auto error = trajectory_error(estimated, truth, !slam.metric);
+    const auto aligned = trajectory_error(estimated, truth, true);
+    const double per_1000 = 1000.0 * static_cast<double>(slam.map_bytes) / std::max<std::size_t>(1, slam.map.valid_point_count());
+    // The SIFT stream's rows keep their earlier names; the other stream's are labelled.
+    const bool sift = kind == FrameStreamKind::kSiftEveryFrame;
+    const std::string name = sift ? label : label + ", " + stream_name(kind);
+    std::printf("%s: %.1f s wall, %.1f s CPU, tracked %d, keyframes %d, points %zu, map %.1f MB (%.2f MB per 1000 points), "
+                "SIFT on %d frames\n",
+                name.c_str(), seconds, cpu, tracked, slam.map.keyframe_count(), slam.map.valid_point_count(),
+                slam.map_bytes / 1e6, per_1000 / 1e6, slam.times.sift_frames);
+    const SlamStageTimes& t = slam.times;
+    std::printf("    CPU: SLAM thread %.1f s, Lucas-Kanade stream thread %.1f s\n", t.tracker_cpu, sift ? 0.0 : t.features);
+    std::printf("    stages: features %.1f (tracker waited %.1f) init %.1f tracking %.1f mapping %.1f loops %.1f global BA %.1f "
+                "refine %.1f scale %.1f s\n",
+                t.features, t.waiting_for_frames, t.initialization, t.tracking, t.mapping, t.loop_closure,
+                t.global_adjustment, t.final_refinement, t.scale);
+    if (error) {
+      std::printf("    error: mean %.3f mm, max %.3f mm %.3f deg, drift %.3f mm %.3f deg /10mm, scale err %.2f%%\n",
+                  error->mean_translation_mm, error->max_translation_mm, error->max_rotation_deg, error->drift_mm_per_10mm,
+                  error->drift_deg_per_10mm, aligned ? 100.0 * std::abs(1.0 / aligned->scale - 1.0) : -1.0);
+    }
+    std::fflush(stdout);
+    const std::string wall = name + ": whole reconstruction, 2 threads";
+    if (sift) {
+      full_sift_label = wall;
+      if (std::getenv("SKINMAP_BENCH_NO_FEATURES_ALONE") == nullptr) {
+        report.add_with_ratio({wall, seconds, "s", label + ": SIFT features alone, 2 threads", "target <= 15 s"});
+      } else {
+        report.add({wall, seconds, "s", "", "target <= 15 s"});
+      }
+    } else if (!full_sift_label.empty()) {
+      report.add_with_ratio({wall, seconds, "s", full_sift_label, "target <= 15 s; baseline: SIFT on every frame, same run"});
+    } else {
+      report.add({wall, seconds, "s", "", "target <= 15 s"});
+    }
+    report.add({name + ": CPU time, all threads", cpu, "s", "", "process CPU time"});
+    report.add({name + ": features (stream)", t.features, "s", "",
+                sift ? "wall time of the SIFT batches" : "the stream thread's CPU time, beside the tracker"});
+    report.add({name + ": tracker waiting for frames", t.waiting_for_frames, "s", "", ""});
+    report.add({name + ": SLAM thread CPU time", t.tracker_cpu, "s", "", "without its waits for frames"});
+    report.add({name + ": frames given a SIFT", static_cast<double>(t.sift_frames), "", "", "of " + std::to_string(frames.size())});
+    report.add({name + ": initialization", t.initialization, "s", "", ""});
+    report.add({name + ": tracking", t.tracking, "s", "", ""});
+    report.add({name + ": mapping (keyframes, local bundle adjustment)", t.mapping, "s", "", ""});
+    report.add({name + ": loop closure", t.loop_closure, "s", "", ""});
+    report.add({name + ": global bundle adjustment", t.global_adjustment, "s", "", ""});
+    report.add({name + ": final refinement", t.final_refinement, "s", "", ""});
+    report.add({name + ": map memory per 1000 points", per_1000 / 1e6, "MB", "",
+                "keyframe features (SIFT descriptors as floats) dominate"});
+    report.add({name + ": tracked frames", 100.0 * tracked / static_cast<double>(frames.size()), "%", "", ""});
+    if (error) {
+      const std::string base = sift || full_sift_label.empty() ? "" : label + ": mean translation error";
+      report.add({name + ": mean translation error", error->mean_translation_mm, "mm", base, "against ground truth"});
+      report.add({name + ": max translation error", error->max_translation_mm, "mm", "", ""});
+      report.add({name + ": max rotation error", error->max_rotation_deg, "deg", "", ""});
+      report.add({name + ": drift per 10 mm", error->drift_mm_per_10mm, "mm", "", ""});
+      report.add({name + ": rotation drift per 10 mm", error->drift_deg_per_10mm, "deg", "", ""});
+    }
+  }
 }
 
 struct Case {
@@ -439,7 +524,8 @@ int main(int argc, char** argv) {
       "Skin SLAM on simulated sessions: ultrasound image poses relative to the first image against ground truth "
       "(thesis 6.3.2), drift per 10 mm as the slope of error over travel, scale error of the marker-scaled result, "
       "tracked frames, wall time on 2 threads. Baseline: the same run without loop closure and final bundle "
-      "adjustment (the thesis' incremental scheme).");
+      "adjustment (the thesis' incremental scheme); rows marked (Lucas-Kanade stream): the full run with SIFT on the "
+      "front end's keyframes only and Lucas-Kanade tracks between, against SIFT on every frame in the same run.");
   report.set_parameter("length_mm", length_mm);
   report.set_parameter("seed", seed);
   nlohmann::json curves = nlohmann::json::object();
@@ -453,30 +539,43 @@ int main(int argc, char** argv) {
       print_marker_side_check(scene, options.marker);
       continue;
     }
-    for (const bool full : {false, true}) {
+    struct Variant {
+      bool full;              // loop closure and the final global adjustment on
+      FrameStreamKind stream;
+      std::string suffix;     // of the rows' names
+    };
+    const FrameStreamKind main_stream = kMainStream;
+    std::vector<Variant> variants = {{false, main_stream, " (incremental baseline)"}, {true, main_stream, ""}};
+    if (std::getenv("SKINMAP_BENCH_NO_STREAM_COMPARISON") == nullptr) {
+      variants.push_back({true, kComparisonStream, " (" + stream_name(kComparisonStream) + ")"});
+    }
+    for (const Variant& variant : variants) {
+      const bool full = variant.full;
+      const bool comparison = variant.stream != main_stream;
       if (!full && std::getenv("SKINMAP_BENCH_NO_BASELINE") != nullptr) continue;
       SlamOptions options;
+      options.stream = variant.stream;
       options.marker_size_mm = c.simulation.marker ? c.simulation.marker_size_mm : 0.0;
       options.loop_closure.enabled = full;
       options.final_bundle_adjustment = full;
       if (marker_gamma >= 0.0) options.marker.camera_gamma = marker_gamma;
       if (flat_skin) options.marker_fit.skin_height_field = false;
       const Outcome out = run_case(scene, options);
-      const std::string label = c.name + (full ? "" : " (incremental baseline)");
+      const std::string label = c.name + variant.suffix;
       int tracked = 0;
       for (const SlamFrame& f : out.slam.frames) tracked += f.tracked ? 1 : 0;
       const double n = static_cast<double>(out.slam.frames.size());
       const double scale_error = out.aligned ? 100.0 * std::abs(1.0 / out.aligned->scale - 1.0) : -1.0;
       std::printf("%-48s tracked %3d/%3.0f kf %2d pts %5zu loops %zu | drift %.3f mm %.3f deg /10mm | max %.3f mm %.3f deg | "
-                  "mean %.3f mm | scale err %.2f%% | %.1f s\n",
+                  "mean %.3f mm | scale err %.2f%% | %.1f s | SIFT on %d frames\n",
                   label.c_str(), tracked, n, out.slam.map.keyframe_count(), out.slam.map.valid_point_count(),
                   out.slam.loops.size(), out.error ? out.error->drift_mm_per_10mm : -1.0,
                   out.error ? out.error->drift_deg_per_10mm : -1.0, out.error ? out.error->max_translation_mm : -1.0,
                   out.error ? out.error->max_rotation_deg : -1.0, out.error ? out.error->mean_translation_mm : -1.0,
-                  scale_error, out.seconds);
+                  scale_error, out.seconds, out.slam.times.sift_frames);
       const SlamStageTimes& t = out.slam.times;
-      std::printf("    stages: decode %.1f features %.1f init %.1f tracking %.1f mapping %.1f loops %.1f global BA %.1f refine %.1f scale %.2f s; marker views %d\n",
-                  t.decode, t.features, t.initialization, t.tracking, t.mapping, t.loop_closure, t.global_adjustment,
+      std::printf("    stages: decode %.1f features %.1f (waited %.1f) init %.1f tracking %.1f mapping %.1f loops %.1f global BA %.1f refine %.1f scale %.2f s; marker views %d\n",
+                  t.decode, t.features, t.waiting_for_frames, t.initialization, t.tracking, t.mapping, t.loop_closure, t.global_adjustment,
                   t.final_refinement, t.scale, out.slam.marker ? out.slam.marker->views : 0);
       if (std::getenv("SKINMAP_BENCH_DEBUG") != nullptr && out.aligned) {
         // Scale of the estimate against truth over successive windows of frames: a drifting
@@ -516,7 +615,9 @@ int main(int argc, char** argv) {
       std::fflush(stdout);
       report.add({label + ": tracked frames", 100.0 * tracked / n, "%", "", "of " + std::to_string(static_cast<int>(n))});
       if (!out.error) continue;
-      const std::string base = full ? c.name + " (incremental baseline): drift per 10 mm" : "";
+      const std::string base = comparison ? c.name + ": drift per 10 mm"
+                               : full     ? c.name + " (incremental baseline): drift per 10 mm"
+                                          : "";
       report.add({label + ": drift per 10 mm", out.error->drift_mm_per_10mm, "mm", base, "target <= 0.3"});
       report.add({label + ": rotation drift per 10 mm", out.error->drift_deg_per_10mm, "deg", "", "target <= 0.2"});
       report.add({label + ": max translation error", out.error->max_translation_mm, "mm", "", ""});
@@ -536,6 +637,8 @@ int main(int argc, char** argv) {
         std::printf("    scale err %.2f%% held on the mapped skin, %.2f%% from the corners alone\n", scale_error, free_error);
       }
       report.add({label + ": wall time", out.seconds, "s", "", std::to_string(static_cast<int>(n)) + " frames"});
+      report.add({label + ": frames given a SIFT", static_cast<double>(out.slam.times.sift_frames), "", "",
+                  stream_name(variant.stream)});
       const bool relocalization = std::getenv("SKINMAP_BENCH_NO_RELOCALIZATION") == nullptr;
       if (full && relocalization && c.name.find("plane linear natural") != std::string::npos) {
         // Relocalization, thesis protocol: the session's own non-keyframes against its map,
@@ -543,7 +646,7 @@ int main(int argc, char** argv) {
         // working distance's unit, within a few percent of mm).
         std::vector<std::optional<Rigid3>> own;
         for (const SlamFrame& f : out.slam.frames) own.push_back(f.tracked ? std::optional<Rigid3>(f.camera_from_world) : std::nullopt);
-        add_relocalization(report, c.name + ", relocalized in its own map", relocalize_all(out.slam, scene, own, true));
+        add_relocalization(report, label + ", relocalized in its own map", relocalize_all(out.slam, scene, own, true));
       }
       if (full && relocalization && c.name.find("plane linear natural") != std::string::npos && out.slam.metric) {
         // A second visit under other lighting and exposure, against ground truth brought into
@@ -557,9 +660,9 @@ int main(int argc, char** argv) {
         for (std::size_t i = 0; i < revisit.frame_count(); ++i) {
           truth_in_map.emplace_back((truth_from_map.inverse() * revisit.world_from_camera(i)).inverse());
         }
-        add_relocalization(report, c.name + ", second visit relocalized", relocalize_all(out.slam, revisit, truth_in_map, false));
+        add_relocalization(report, label + ", second visit relocalized", relocalize_all(out.slam, revisit, truth_in_map, false));
       }
-      if (full) {
+      if (full && !comparison) {
         nlohmann::json curve = nlohmann::json::array();
         for (const PoseError& e : out.error->frames) {
           curve.push_back({e.travel_mm, e.translation_mm, e.rotation_deg});
@@ -569,7 +672,7 @@ int main(int argc, char** argv) {
     }
   }
   if (!quick && (only.empty() || only == "there and back")) there_and_back_case(report, seed, length_mm / 2);
-  if (!quick && only.empty()) speed_case(report, seed);
+  if (!quick && (only.empty() || only == "lower-leg")) speed_case(report, seed);
   report.set_parameter("error_against_travel (travel_mm, translation_mm, rotation_deg)", curves);
   report.write(results);
   return 0;

@@ -30,8 +30,8 @@ const StreamedFrame& FrameFeatureStream::at(std::size_t i) {
   return it->second;
 }
 
-void FrameFeatureStream::release_before(std::size_t i) {
-  held_.erase(held_.begin(), held_.lower_bound(i));
+void FrameFeatureStream::release(std::size_t first, std::size_t last) {
+  if (first < last) held_.erase(held_.lower_bound(first), held_.lower_bound(last));
 }
 
 void FrameFeatureStream::compute_batch(std::size_t first) {
@@ -74,6 +74,7 @@ void FrameFeatureStream::compute_batch(std::size_t first) {
     if (failure) std::rethrow_exception(failure);
   }
   feature_seconds_ += seconds_since(start);
+  computed_ += wanted.size();
   for (std::size_t j = 0; j < wanted.size(); ++j) held_[wanted[j]] = std::move(computed[j]);
   // Keep the window: drop the frames furthest behind the batch.
   while (held_.size() > window_ && held_.begin()->first + window_ < first) held_.erase(held_.begin());

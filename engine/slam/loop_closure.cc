@@ -1,6 +1,8 @@
 #include "engine/slam/loop_closure.h"
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <map>
 #include <vector>
 
@@ -10,6 +12,16 @@
 namespace skinmap {
 
 namespace {
+
+constexpr int kPoseSampleSize = 3;  // P3P's minimal sample
+
+// Samples for `confidence` of drawing one all-inlier minimal sample at inlier ratio `ratio`.
+int ransac_samples_needed(double ratio, int sample_size, double confidence) {
+  if (ratio <= 0.0) return std::numeric_limits<int>::max();
+  const double all_inliers = std::pow(std::min(ratio, 1.0), sample_size);
+  if (all_inliers >= 1.0) return 1;
+  return static_cast<int>(std::ceil(std::log(1.0 - confidence) / std::log(1.0 - all_inliers)));
+}
 
 // Links keypoints of keyframe `k` to the `old` points they show (narrow guided search at
 // the keyframe's corrected pose), merging any younger duplicate point. Returns
@@ -62,7 +74,14 @@ std::optional<LoopClosureEvent> close_loop(SkinMap& map, int keyframe, const Vie
   if (old_count < loop.min_inliers) return std::nullopt;
   old_points.update(map, old);
   const Keyframe& current = map.keyframe(keyframe);
-  const FrameLocalization found = relocalize_frame(map, old_points, current.features, view, options.tracking, false);
+  // A loop needs min_inlier_ratio of the retrieved correspondences to agree, so RANSAC
+  // need not draw more samples than that ratio asks for: without a loop (nearly every
+  // look) it ran to max_iterations on outliers, most of loop detection's time.
+  TrackingOptions tracking = options.tracking;
+  tracking.absolute_pose.max_iterations =
+      std::min(tracking.absolute_pose.max_iterations,
+               ransac_samples_needed(loop.min_inlier_ratio, kPoseSampleSize, tracking.absolute_pose.confidence));
+  const FrameLocalization found = relocalize_frame(map, old_points, current.features, view, tracking, false);
   if (!found.tracked || found.retrieved_inliers < loop.min_inliers ||
       found.retrieved_inliers < loop.min_inlier_ratio * found.retrieved) {
     return std::nullopt;

@@ -217,7 +217,7 @@ struct Partner {
 // it, scored by conditioned_points (the first frame to pass is often a poor pair: few
 // matches survive a turn, or the pose is the planar ambiguity's wrong twin). Without
 // any that passes, the best with half that parallax.
-std::optional<Partner> best_partner(FrameFeatureStream& frames, std::size_t first, const ViewGeometry& view,
+std::optional<Partner> best_partner(FrameStream& frames, std::size_t first, const ViewGeometry& view,
                                     const InitializationOptions& options) {
   const std::size_t n = frames.size();
   std::optional<Partner> best, fallback;
@@ -247,7 +247,7 @@ std::optional<Partner> best_partner(FrameFeatureStream& frames, std::size_t firs
 
 }  // namespace
 
-std::optional<MapInitialization> initialize_map(SkinMap& map, FrameFeatureStream& frames, std::size_t start,
+std::optional<MapInitialization> initialize_map(SkinMap& map, FrameStream& frames, std::size_t start,
                                                 const ViewGeometry& view, const InitializationOptions& options,
                                                 const BundleAdjustmentOptions& bundle) {
   const std::size_t n = frames.size();

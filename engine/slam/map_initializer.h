@@ -12,7 +12,7 @@
 #include <optional>
 
 #include "engine/slam/bundle_adjustment.h"
-#include "engine/slam/frame_feature_stream.h"
+#include "engine/slam/frame_stream.h"
 #include "engine/slam/frame_tracker.h"
 #include "engine/slam/skin_map.h"
 #include "engine/slam/slam_options.h"
@@ -37,7 +37,7 @@ inline constexpr double kNominalWorkingDistanceMm = 27.5;
 // Searches pairs starting at frame `start`, moving the first frame on when no partner
 // works. On success `map` holds the two keyframes (the first at the identity) and
 // their points.
-std::optional<MapInitialization> initialize_map(SkinMap& map, FrameFeatureStream& frames, std::size_t start,
+std::optional<MapInitialization> initialize_map(SkinMap& map, FrameStream& frames, std::size_t start,
                                                 const ViewGeometry& view, const InitializationOptions& options,
                                                 const BundleAdjustmentOptions& bundle);
 

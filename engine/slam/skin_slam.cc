@@ -5,11 +5,13 @@
 
 #include "engine/core/error.h"
 #include "engine/core/log.h"
+#include "engine/features/thread_cpu_clock.h"
 
 #include <nlohmann/json.hpp>
 #include "engine/estimators/triangulation.h"
 #include "engine/slam/frame_feature_stream.h"
 #include "engine/slam/frame_tracker.h"
+#include "engine/slam/tracked_frame_stream.h"
 #include "engine/slam/map_descriptor_index.h"
 #include "engine/slam/map_extension.h"
 #include "engine/slam/marker_skin_surface.h"
@@ -40,7 +42,7 @@ class SessionSlam {
         options_(options),
         progress_(progress),
         extractor_(options.features, camera),
-        stream_(source, extractor_, options.marker_size_mm > 0.0 ? &options.marker : nullptr, options.threads),
+        stream_(make_stream(source)),
         view_{camera.K(), camera.width(), camera.height()} {
     result_.frames.resize(source.size());
     records_.resize(source.size());
@@ -48,12 +50,20 @@ class SessionSlam {
   }
 
   SlamResult run() {
+    const auto cpu_start = ThreadCpuClock::now();
+    SlamResult result = run_stages();
+    result.times.tracker_cpu = std::chrono::duration<double>(ThreadCpuClock::now() - cpu_start).count();
+    return result;
+  }
+
+ private:
+  SlamResult run_stages() {
     const std::size_t n = result_.frames.size();
     progress_.begin("skin slam", static_cast<std::int64_t>(n));
     auto start = Clock::now();
     BundleAdjustmentOptions bundle = options_.bundle;
     bundle.threads = 1;  // multi-threaded Ceres sums in varying order: results would differ run to run
-    result_.initialization = initialize_map(map(), stream_, 0, view_, options_.initialization, bundle);
+    result_.initialization = initialize_map(map(), *stream_, 0, view_, options_.initialization, bundle);
     result_.times.initialization = seconds_since(start);
     if (!result_.initialization) {
       log(LogLevel::kWarning, "slam.no_initial_pair", {{"frames", n}});
@@ -68,7 +78,9 @@ class SessionSlam {
     }
     for (std::size_t i = b + 1; i < n; ++i) {
       track(i, predict(i, +1), true);
-      stream_.release_before(i > 8 ? i - 8 : 0);
+      // Frames before the initial pair are tracked backwards at the end: kept, since a
+      // Lucas-Kanade stream cannot recompute them (a SIFT stream is spared the work).
+      if (i > a + 8) stream_->release(a, i - 8);
     }
     for (std::size_t i = a; i-- > 0;) track(i, predict(i, -1), false);
     progress_.end();
@@ -87,13 +99,29 @@ class SessionSlam {
     return finish();
   }
 
- private:
   SkinMap& map() { return result_.map; }
   const SkinMap& map() const { return result_.map; }
 
+  std::unique_ptr<FrameStream> make_stream(CameraFrameSource& source) const {
+    const ScaleMarkerOptions* marker = options_.marker_size_mm > 0.0 ? &options_.marker : nullptr;
+    if (options_.stream == FrameStreamKind::kTrackedKeyframes) {
+      return std::make_unique<TrackedFrameStream>(source, options_.features, options_.tracks, camera_, marker);
+    }
+    return std::make_unique<FrameFeatureStream>(source, extractor_, marker, options_.threads);
+  }
+
+  // Frame i from the stream; the time spent waiting for it is the tracker's idle time.
+  const StreamedFrame& frame_at(std::size_t i) {
+    const auto start = Clock::now();
+    const StreamedFrame& frame = stream_->at(i);
+    result_.times.waiting_for_frames += seconds_since(start);
+    return frame;
+  }
+
   SlamResult finish() {
-    result_.times.decode = stream_.decode_seconds();
-    result_.times.features = stream_.feature_seconds();
+    result_.times.decode = stream_->decode_seconds();
+    result_.times.features = stream_->feature_seconds();
+    result_.times.sift_frames = static_cast<int>(stream_->sift_frames());
     result_.map_bytes = result_.map.bytes();
     return std::move(result_);
   }
@@ -127,7 +155,7 @@ class SessionSlam {
     for (int p : key.point_of_keypoint) links += p >= 0 ? 1 : 0;
     f.matches = f.inliers = links;
     last_tracked_pose_ = key.camera_from_world;
-    remember_marker(frame, stream_.at(frame));
+    remember_marker(frame, frame_at(frame));
     progress_.advance();
   }
 
@@ -145,7 +173,7 @@ class SessionSlam {
 
   void track(std::size_t i, const Rigid3& predicted, bool may_add_keyframe) {
     progress_.check_cancelled();
-    const StreamedFrame& streamed = stream_.at(i);
+    const StreamedFrame& streamed = frame_at(i);
     auto start = Clock::now();
     FrameLocalization loc = track_frame(map(), streamed.features, predicted, view_, options_.tracking, false);
     const bool had_previous = lost_ == 0;
@@ -360,7 +388,7 @@ class SessionSlam {
   const SlamOptions& options_;
   Progress& progress_;
   FeatureExtractor extractor_;
-  FrameFeatureStream stream_;
+  std::unique_ptr<FrameStream> stream_;
   ViewGeometry view_;
   SlamResult result_;
   std::vector<FrameRecord> records_;

@@ -47,7 +47,14 @@ struct SlamFrame {
 
 struct SlamStageTimes {
   double decode = 0.0;
-  double features = 0.0;      // feature extraction and marker detection (wall time)
+  // Feature extraction and marker detection: wall time of the SIFT stream's batches, or
+  // the Lucas-Kanade stream thread's CPU time (it runs beside the tracker).
+  double features = 0.0;
+  double waiting_for_frames = 0.0;  // the tracker waiting for the stream (SIFT stream: its batches)
+  int sift_frames = 0;              // frames given a SIFT (the Lucas-Kanade stream's keyframes)
+  // CPU time of the thread running SLAM (without its waits); beside the Lucas-Kanade
+  // stream's `features`, the two threads' work, whatever the machine's load.
+  double tracker_cpu = 0.0;
   double initialization = 0.0;
   double tracking = 0.0;
   double mapping = 0.0;       // keyframes, triangulation, local bundle adjustment

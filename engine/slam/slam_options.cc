@@ -63,8 +63,28 @@ std::string LoopClosureOptions::check() const {
   return {};
 }
 
+const char* to_string(FrameStreamKind kind) {
+  switch (kind) {
+    case FrameStreamKind::kSiftEveryFrame: return "sift";
+    case FrameStreamKind::kTrackedKeyframes: return "klt";
+  }
+  return "unknown";
+}
+
+std::optional<FrameStreamKind> frame_stream_kind_from_string(const std::string& name) {
+  if (name == "sift") return FrameStreamKind::kSiftEveryFrame;
+  if (name == "klt") return FrameStreamKind::kTrackedKeyframes;
+  return std::nullopt;
+}
+
 std::string SlamOptions::check() const {
   if (auto bad = prefixed("features", features.check()); !bad.empty()) return bad;
+  if (stream != FrameStreamKind::kSiftEveryFrame && stream != FrameStreamKind::kTrackedKeyframes) {
+    return "stream must be kSiftEveryFrame or kTrackedKeyframes";
+  }
+  if (stream == FrameStreamKind::kTrackedKeyframes) {
+    if (auto bad = prefixed("tracks", tracks.check()); !bad.empty()) return bad;
+  }
   if (auto bad = prefixed("initialization", initialization.check()); !bad.empty()) return bad;
   if (auto bad = prefixed("tracking", tracking.check()); !bad.empty()) return bad;
   if (auto bad = prefixed("mapping", mapping.check()); !bad.empty()) return bad;

@@ -2,11 +2,13 @@
 // bad field ("tracking.window_px: must be positive").
 #pragma once
 
+#include <optional>
 #include <string>
 
 #include "engine/estimators/ransac_options.h"
 #include "engine/features/descriptor_matching.h"
 #include "engine/features/feature_extractor.h"
+#include "engine/features/feature_track_front_end.h"
 #include "engine/features/scale_marker_detector.h"
 #include "engine/slam/bundle_adjustment.h"
 #include "engine/slam/epipolar_matching.h"
@@ -113,8 +115,26 @@ inline FeatureOptions slam_feature_defaults() {
   return f;
 }
 
+// Where the tracker's per-frame features come from.
+enum class FrameStreamKind {
+  kSiftEveryFrame,    // SIFT on every frame, in parallel batches (frame_feature_stream.h)
+  kTrackedKeyframes,  // SIFT on the front end's keyframes, Lucas-Kanade between (tracked_frame_stream.h)
+};
+
+const char* to_string(FrameStreamKind kind);
+std::optional<FrameStreamKind> frame_stream_kind_from_string(const std::string& name);
+
 struct SlamOptions {
   FeatureOptions features = slam_feature_defaults();
+  // SIFT on every frame by measurement (bench_slam, 60 mm sweeps, same run): the
+  // Lucas-Kanade stream ran SIFT on 11-40% of the frames and took ~4x less CPU, matched
+  // it on cylinder and tattoo sweeps (drift 0.41 / 0.12 against 0.43 / 0.13 mm per 10 mm)
+  // but drifted 2.3x more on the plane (0.82 / 0.35), 3-7x on freehand skin, 15x under
+  // tilt (2.70 / 0.18) and 6x under rotation (3.32 / 0.54, 110 of 114 frames tracked).
+  // With it, `threads` does not apply to features: the flow runs on one thread (OpenCV
+  // may share its work), the marker search on another.
+  FrameStreamKind stream = FrameStreamKind::kSiftEveryFrame;
+  FeatureTrackOptions tracks;  // the Lucas-Kanade front end's, for kTrackedKeyframes
   InitializationOptions initialization;
   TrackingOptions tracking;
   MappingOptions mapping;
@@ -140,7 +160,7 @@ struct SlamOptions {
   }();
   MarkerFitOptions marker_fit;
   double marker_size_mm = 0.0;  // 0: no marker, arbitrary scale
-  int threads = 2;              // feature extraction (bundle adjustment runs on one, to repeat exactly)
+  int threads = 2;              // SIFT stream's extraction (bundle adjustment runs on one, to repeat exactly)
 
   std::string check() const;
 };

@@ -118,6 +118,12 @@ CommandRunner add_reconstruct_command(CLI::App& app, const GlobalOptions& global
       ->capture_default_str();
   cmd->add_flag("!--no-reanchor", options->reconstruction.planar.reanchor,
                 "Use the marker only where tracking starts (the thesis' scheme)");
+  cmd->add_option("--slam-stream", options->reconstruction.slam.stream,
+                  "Skin SLAM's frame features: klt (SIFT on keyframes, Lucas-Kanade between, on a thread of its own) "
+                  "or sift (SIFT on every frame)")
+      ->transform(CLI::CheckedTransformer(std::map<std::string, FrameStreamKind>{
+          {"sift", FrameStreamKind::kSiftEveryFrame}, {"klt", FrameStreamKind::kTrackedKeyframes}}))
+      ->default_str(to_string(SlamOptions{}.stream));
   cmd->add_option("--front-end", options->reconstruction.planar.front_end,
                   "Planar: sift (SIFT every frame, the default) or klt (SIFT keyframes, Lucas-Kanade between)")
       ->transform(CLI::CheckedTransformer(

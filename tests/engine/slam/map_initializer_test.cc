@@ -6,6 +6,7 @@
 
 #include "engine/estimators/triangulation.h"
 #include "engine/features/feature_extractor.h"
+#include "engine/slam/frame_feature_stream.h"
 #include "engine/simulation/simulator.h"
 
 namespace skinmap {
