@@ -6,15 +6,12 @@
 #include "engine/geometry/trajectory_error.h"
 #include "engine/simulation/scene_camera_frames.h"
 #include "engine/simulation/simulator.h"
+#include "tests/engine/slam/simulated_slam_run.h"
 
 namespace skinmap {
 namespace {
 
-struct SlamRun {
-  SlamResult slam;
-  TrajectoryError error;
-  std::size_t tracked = 0;
-};
+using SlamRun = SimulatedSlamRun;
 
 // The tissue held still (no pulse or breathing motion, gel not drifting, focus fixed):
 // with rigid skin the map must be accurate; what non-rigid skin costs is the bench's.
@@ -27,23 +24,9 @@ sim::SimulationOptions rigid_skin() {
 }
 
 SlamRun run_slam(const sim::SimulationOptions& simulation) {
-  const sim::SimulatedScene scene(simulation);
-  sim::SceneCameraFrames frames(scene);
   SlamOptions options;
   options.marker_size_mm = simulation.marker ? simulation.marker_size_mm : 0.0;
-  SlamRun r;
-  r.slam = run_skin_slam(frames, scene.camera(), options, Progress::none());
-  std::vector<std::optional<Rigid3>> estimated;
-  std::vector<Rigid3> truth;
-  for (std::size_t i = 0; i < r.slam.frames.size(); ++i) {
-    const SlamFrame& f = r.slam.frames[i];
-    r.tracked += f.tracked ? 1 : 0;
-    estimated.push_back(f.tracked ? std::optional<Rigid3>(f.camera_from_world.inverse() * scene.camera_from_image())
-                                  : std::nullopt);
-    truth.push_back(scene.world_from_image(i));
-  }
-  r.error = *trajectory_error(estimated, truth, !r.slam.metric);
-  return r;
+  return run_slam_on(sim::SimulatedScene(simulation), options);
 }
 
 TEST(SkinSlam, TracksNaturalSkinOnALimbWithMetricScaleFromTheMarker) {

@@ -7,34 +7,18 @@
 #include "engine/simulation/scene_camera_frames.h"
 #include "engine/simulation/simulator.h"
 #include "engine/slam/skin_slam.h"
+#include "tests/engine/slam/simulated_slam_run.h"
 
 namespace skinmap {
 namespace {
 
-struct StreamRun {
-  SlamResult slam;
-  TrajectoryError error;
-  std::size_t tracked = 0;
-};
+using StreamRun = SimulatedSlamRun;
 
 StreamRun run(const sim::SimulatedScene& scene, FrameStreamKind stream) {
-  sim::SceneCameraFrames frames(scene);
   SlamOptions options;
   options.stream = stream;
   options.marker_size_mm = scene.marker() != nullptr ? scene.marker()->size_mm : 0.0;
-  StreamRun r;
-  r.slam = run_skin_slam(frames, scene.camera(), options, Progress::none());
-  std::vector<std::optional<Rigid3>> estimated;
-  std::vector<Rigid3> truth;
-  for (std::size_t i = 0; i < r.slam.frames.size(); ++i) {
-    const SlamFrame& f = r.slam.frames[i];
-    r.tracked += f.tracked ? 1 : 0;
-    estimated.push_back(f.tracked ? std::optional<Rigid3>(f.camera_from_world.inverse() * scene.camera_from_image())
-                                  : std::nullopt);
-    truth.push_back(scene.world_from_image(i));
-  }
-  r.error = *trajectory_error(estimated, truth, !r.slam.metric);
-  return r;
+  return run_slam_on(scene, options);
 }
 
 // A realistic 30 mm sweep over a limb (gel drift, skin motion, focus breathing on).
