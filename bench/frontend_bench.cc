@@ -9,7 +9,8 @@
 // Usage: bench_frontend [--session DIR] [--frames N] [--length-mm L] [--results DIR]
 //   tuning runs: [--tones 14 (simulated tones, one digit each; 0: none)] [--designs 134 (their numbers; the
 //   first is always run, it is the accuracy reference)] [--cell-px N] [--min-per-cell N]
-//   [--max-new N (keyframe_max_new_points)] [--relink-candidates N (relink_max_candidates)] [--print-keyframes 1 (stage figures of each keyframe)]
+//   [--max-new N (keyframe_max_new_points)] [--relink-candidates N (relink_max_candidates)] [--flow-highpass PX (flow_highpass_px)]
+//   [--print-keyframes 1 (stage figures of each keyframe)]
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -250,6 +251,7 @@ int main(int argc, char** argv) {
     else if (std::strcmp(argv[i], "--print-keyframes") == 0) print_keyframes = std::atoi(argv[i + 1]) != 0;
     else if (std::strcmp(argv[i], "--max-new") == 0) tuned.keyframe_max_new_points = std::atoi(argv[i + 1]);
     else if (std::strcmp(argv[i], "--relink-candidates") == 0) tuned.relink_max_candidates = std::atoi(argv[i + 1]);
+    else if (std::strcmp(argv[i], "--flow-highpass") == 0) tuned.flow_highpass_px = std::atoi(argv[i + 1]);
   }
   cv::setNumThreads(1);  // the target is per core
 
