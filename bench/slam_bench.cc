@@ -128,6 +128,39 @@ std::string stream_name(FrameStreamKind kind) {
 constexpr FrameStreamKind kMainStream = FrameStreamKind::kSiftEveryFrame;
 constexpr FrameStreamKind kComparisonStream = FrameStreamKind::kTrackedKeyframes;
 
+struct Outcome {
+  SlamResult slam;
+  std::optional<TrajectoryError> error;       // ultrasound image poses, metric as estimated
+  std::optional<TrajectoryError> aligned;     // with the scale fitted, for the scale error
+  double seconds = 0.0;
+  int tracked = 0;
+};
+
+// Skin SLAM over `frames` (the scene's, rendered or held), scored against the scene's truth.
+Outcome run_on(CameraFrameSource& frames, const SimulatedScene& scene, const SlamOptions& options) {
+  Outcome out;
+  const auto start = std::chrono::steady_clock::now();
+  out.slam = run_skin_slam(frames, scene.camera(), options, Progress::none());
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::vector<std::optional<Rigid3>> estimated;
+  std::vector<Rigid3> truth;
+  for (std::size_t i = 0; i < out.slam.frames.size(); ++i) {
+    const SlamFrame& f = out.slam.frames[i];
+    out.tracked += f.tracked ? 1 : 0;
+    estimated.push_back(f.tracked ? std::optional<Rigid3>(f.camera_from_world.inverse() * scene.camera_from_image())
+                                  : std::nullopt);
+    truth.push_back(scene.world_from_image(i));
+  }
+  out.error = trajectory_error(estimated, truth, !out.slam.metric);
+  out.aligned = trajectory_error(estimated, truth, true);
+  return out;
+}
+
+Outcome run_case(const SimulatedScene& scene, const SlamOptions& options) {
+  SceneCameraFrames frames(scene);
+  return run_on(frames, scene, options);
+}
+
 // The thesis' lower-leg scan (table 6.1): 430 frames over ~111 mm. Reports the whole
 // reconstruction's wall time against feature extraction alone on the same frames and
 // threads (the floor any SIFT-on-every-frame SLAM pays), with either frame stream, the
@@ -167,22 +200,13 @@ void speed_case(bench::BenchReport& report, std::uint32_t seed) {
     options.marker_size_mm = simulation.marker_size_mm;
     options.stream = kind;
     const double cpu_start = process_cpu_seconds();
-    const auto start = std::chrono::steady_clock::now();
-    const SlamResult slam = run_skin_slam(frames, scene.camera(), options, Progress::none());
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const Outcome outcome = run_on(frames, scene, options);
     const double cpu = process_cpu_seconds() - cpu_start;
-    int tracked = 0;
-    std::vector<std::optional<Rigid3>> estimated;
-    std::vector<Rigid3> truth;
-    for (std::size_t i = 0; i < slam.frames.size(); ++i) {
-      const SlamFrame& f = slam.frames[i];
-      tracked += f.tracked ? 1 : 0;
-      estimated.push_back(f.tracked ? std::optional<Rigid3>(f.camera_from_world.inverse() * scene.camera_from_image())
-                                    : std::nullopt);
-      truth.push_back(scene.world_from_image(i));
-    }
-    const auto error = trajectory_error(estimated, truth, !slam.metric);
-    const auto aligned = trajectory_error(estimated, truth, true);
+    const SlamResult& slam = outcome.slam;
+    const double seconds = outcome.seconds;
+    const int tracked = outcome.tracked;
+    const std::optional<TrajectoryError>& error = outcome.error;
+    const std::optional<TrajectoryError>& aligned = outcome.aligned;
     const double per_1000 = 1000.0 * static_cast<double>(slam.map_bytes) / std::max<std::size_t>(1, slam.map.valid_point_count());
     // The SIFT stream's rows keep their earlier names; the other stream's are labelled.
     const bool sift = kind == FrameStreamKind::kSiftEveryFrame;
@@ -246,32 +270,6 @@ struct Case {
   std::string name;
   SimulationOptions simulation;
 };
-
-struct Outcome {
-  SlamResult slam;
-  std::optional<TrajectoryError> error;       // ultrasound image poses, metric as estimated
-  std::optional<TrajectoryError> aligned;     // with the scale fitted, for the scale error
-  double seconds = 0.0;
-};
-
-Outcome run_case(const SimulatedScene& scene, const SlamOptions& options) {
-  SceneCameraFrames frames(scene);
-  Outcome out;
-  const auto start = std::chrono::steady_clock::now();
-  out.slam = run_skin_slam(frames, scene.camera(), options, Progress::none());
-  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::vector<std::optional<Rigid3>> estimated;
-  std::vector<Rigid3> truth;
-  for (std::size_t i = 0; i < out.slam.frames.size(); ++i) {
-    const SlamFrame& f = out.slam.frames[i];
-    estimated.push_back(f.tracked ? std::optional<Rigid3>(f.camera_from_world.inverse() * scene.camera_from_image())
-                                  : std::nullopt);
-    truth.push_back(scene.world_from_image(i));
-  }
-  out.error = trajectory_error(estimated, truth, !out.slam.metric);
-  out.aligned = trajectory_error(estimated, truth, true);
-  return out;
-}
 
 std::vector<Case> cases(double length_mm, std::uint32_t seed, bool quick) {
   std::vector<Case> all;

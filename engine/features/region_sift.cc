@@ -143,12 +143,12 @@ cv::Mat describe_sift_points(const cv::Mat& prepared, const RegionKeypoints& det
 
 FrameFeatures sift_in_regions(const cv::Mat& prepared, const std::vector<cv::Rect>& regions, const SiftOptions& s,
                               int border_px, int margin_px) {
-  RegionKeypoints detected = detect_sift_in_regions(prepared, regions, s, border_px, margin_px);
-  std::vector<int> all(detected.size());
-  for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+  // Every point is described, so in detection's own pass (one pyramid per crop).
+  RegionKeypoints detected = detect_sift_in_regions(prepared, regions, s, border_px, margin_px, true);
   FrameFeatures features;
-  features.descriptors = describe_sift_points(prepared, detected, all, s);
   features.keypoints = std::move(detected.keypoints);
+  features.descriptors = detected.descriptors;
+  if (features.descriptors.empty()) features.descriptors.create(0, 128, CV_32F);  // the shape SIFT's descriptors have
   return features;
 }
 

@@ -71,12 +71,6 @@ const char* to_string(FrameStreamKind kind) {
   return "unknown";
 }
 
-std::optional<FrameStreamKind> frame_stream_kind_from_string(const std::string& name) {
-  if (name == "sift") return FrameStreamKind::kSiftEveryFrame;
-  if (name == "klt") return FrameStreamKind::kTrackedKeyframes;
-  return std::nullopt;
-}
-
 std::string SlamOptions::check() const {
   if (auto bad = prefixed("features", features.check()); !bad.empty()) return bad;
   if (stream != FrameStreamKind::kSiftEveryFrame && stream != FrameStreamKind::kTrackedKeyframes) {

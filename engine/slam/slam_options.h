@@ -122,7 +122,6 @@ enum class FrameStreamKind {
 };
 
 const char* to_string(FrameStreamKind kind);
-std::optional<FrameStreamKind> frame_stream_kind_from_string(const std::string& name);
 
 struct SlamOptions {
   FeatureOptions features = slam_feature_defaults();
