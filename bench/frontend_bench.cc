@@ -10,6 +10,7 @@
 //   tuning runs: [--tones 14 (simulated tones, one digit each; 0: none)] [--designs 134 (their numbers; the
 //   first is always run, it is the accuracy reference)] [--cell-px N] [--min-per-cell N]
 //   [--max-new N (keyframe_max_new_points)] [--relink-candidates N (relink_max_candidates)] [--flow-highpass PX (flow_highpass_px)]
+//   [--pyramid-levels N (pyramid_levels)] [--baseline-mm MM (the simulated sweeps' first step)]
 //   [--print-keyframes 1 (stage figures of each keyframe)]
 #include <algorithm>
 #include <chrono>
@@ -70,10 +71,11 @@ BenchSession load_bundle(const fs::path& dir) {
   return s;
 }
 
-BenchSession simulate_tone(int tone, double length_mm) {
+BenchSession simulate_tone(int tone, double length_mm, double baseline_mm) {
   sim::SimulationOptions options;
   options.texture.tone = tone;
   options.path.length_mm = length_mm;
+  if (baseline_mm > 0.0) options.path.first_baseline_mm = baseline_mm;
   const sim::SimulatedScene scene(options);
   BenchSession s{"simulated tone " + std::to_string(tone), scene.camera(), {}, {}, scene.camera_from_image(),
                  options.marker_size_mm};
@@ -234,6 +236,7 @@ int main(int argc, char** argv) {
   fs::path results = bench::default_results_dir();
   std::size_t timed_frames = 40;
   double length_mm = 20.0;
+  double baseline_mm = 0.0;  // the simulator's first step (0: its default)
   std::string tones = "14";  // simulated skin tones, one digit each ("0": none)
   UncoveredRegionOptions uncovered;
   std::string design_filter;  // design numbers to run, e.g. "134" (default: all)
@@ -252,13 +255,15 @@ int main(int argc, char** argv) {
     else if (std::strcmp(argv[i], "--max-new") == 0) tuned.keyframe_max_new_points = std::atoi(argv[i + 1]);
     else if (std::strcmp(argv[i], "--relink-candidates") == 0) tuned.relink_max_candidates = std::atoi(argv[i + 1]);
     else if (std::strcmp(argv[i], "--flow-highpass") == 0) tuned.flow_highpass_px = std::atoi(argv[i + 1]);
+    else if (std::strcmp(argv[i], "--pyramid-levels") == 0) tuned.pyramid_levels = std::atoi(argv[i + 1]);
+    else if (std::strcmp(argv[i], "--baseline-mm") == 0) baseline_mm = std::atof(argv[i + 1]);
   }
   cv::setNumThreads(1);  // the target is per core
 
   std::vector<BenchSession> sessions;
   if (fs::exists(session)) sessions.push_back(load_bundle(session));
   for (const char tone : tones)
-    if (tone >= '1' && tone <= '4') sessions.push_back(simulate_tone(tone - '0', length_mm));
+    if (tone >= '1' && tone <= '4') sessions.push_back(simulate_tone(tone - '0', length_mm, baseline_mm));
 
   bench::BenchReport report(
       "frontend_speed",

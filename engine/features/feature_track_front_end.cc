@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <optional>
 #include <unordered_map>
 
 #include <opencv2/imgproc.hpp>
@@ -82,9 +84,35 @@ cv::Mat flow_image(const cv::Mat& grey, int highpass_px) {
   return high;
 }
 
+// The flow image shrunk for phase correlation, as floats.
+cv::Mat coarse_for_correlation(const cv::Mat& flow, int shrink) {
+  cv::Mat small, real;
+  cv::resize(flow, small, cv::Size(flow.cols / shrink, flow.rows / shrink), 0, 0, cv::INTER_AREA);
+  small.convertTo(real, CV_32F);
+  return real;
+}
+
+// The whole view's shift from `before` to `after` (full-resolution pixels), by phase
+// correlation of the shrunk images under a Hann window (which keeps the images' edges
+// from correlating with themselves); nullopt when its peak is too weak to trust.
+std::optional<cv::Point2f> global_shift(const cv::Mat& before, const cv::Mat& after, int shrink, double min_response) {
+  if (before.empty() || before.size() != after.size()) return std::nullopt;
+  cv::Mat window;
+  cv::createHanningWindow(window, before.size(), CV_32F);
+  double response = 0.0;
+  const cv::Point2d shift = cv::phaseCorrelate(before, after, window, &response);
+  if (!(response >= min_response)) return std::nullopt;
+  return cv::Point2f(static_cast<float>(shift.x * shrink), static_cast<float>(shift.y * shrink));
+}
+
 bool inside(const cv::Point2f& p, cv::Size image, int border) {
   return p.x >= border && p.y >= border && p.x <= image.width - 1 - border && p.y <= image.height - 1 - border;
 }
+
+// Phase correlation runs on the flow image shrunk this many times (160 x 120 from 640
+// x 480): the skin texture that survives is enough to place the peak to a pixel, which
+// the flow refines.
+constexpr int kCorrelationShrink = 4;
 
 // Fewest tracks two frames share for their median motion to be trusted.
 constexpr std::size_t kMinShared = 8;
@@ -104,7 +132,10 @@ struct FlowTracker {
 
   // Where each of `from` went (`to`); per point, whether the flow followed it both
   // ways and it stays inside the border.
-  std::vector<char> track(const std::vector<cv::Point2f>& from, std::vector<cv::Point2f>& to) const {
+  // With `shift`, the forward pass starts from each point moved by it instead of from
+  // the point itself.
+  std::vector<char> track(const std::vector<cv::Point2f>& from, std::vector<cv::Point2f>& to,
+                          const cv::Point2f* shift = nullptr) const {
     std::vector<char> ok(from.size(), 0);
     if (from.empty()) {
       to.clear();
@@ -115,7 +146,14 @@ struct FlowTracker {
                                 options.epsilon_px);
     std::vector<unsigned char> forward_ok, backward_ok;
     std::vector<float> error;
-    cv::calcOpticalFlowPyrLK(before, after, from, to, forward_ok, error, win, options.pyramid_levels, stop);
+    int forward_flags = 0;
+    if (shift) {
+      to.resize(from.size());
+      for (std::size_t i = 0; i < from.size(); ++i) to[i] = from[i] + *shift;
+      forward_flags = cv::OPTFLOW_USE_INITIAL_FLOW;
+    }
+    cv::calcOpticalFlowPyrLK(before, after, from, to, forward_ok, error, win, options.pyramid_levels, stop,
+                             forward_flags);
     // Back only the points the forward pass kept (each point's flow is independent of
     // the others', so the result is the same): after a jump most are lost already.
     std::vector<std::size_t> checked;
@@ -145,6 +183,7 @@ std::string FeatureTrackOptions::check() const {
   if (!(epsilon_px > 0.0)) return "epsilon_px must be positive";
   if (flow_highpass_px != 0 && (flow_highpass_px < 3 || flow_highpass_px % 2 == 0))
     return "flow_highpass_px must be 0 (off) or odd and at least 3";
+  if (!(min_recentre_response >= 0.0 && min_recentre_response <= 1.0)) return "min_recentre_response must be in [0, 1]";
   if (!(max_forward_backward_px > 0.0)) return "max_forward_backward_px must be positive";
   if (keyframe_interval < 1) return "keyframe_interval must be at least 1";
   if (!(min_track_fraction >= 0.0 && min_track_fraction <= 1.0)) return "min_track_fraction must be in [0, 1]";
@@ -172,6 +211,7 @@ FeatureTrackFrontEnd::FeatureTrackFrontEnd(FeatureOptions features, FeatureTrack
 
 void FeatureTrackFrontEnd::reset() {
   previous_pyramid_.clear();
+  previous_coarse_.release();
   previous_ = TrackedFeatures{};
   has_previous_ = false;
   frames_since_keyframe_ = 0;
@@ -200,15 +240,33 @@ TrackedFeatures FeatureTrackFrontEnd::next(const cv::Mat& frame) {
   start = Clock::now();
   const cv::Size win(tracking_.window_px, tracking_.window_px);
   std::vector<cv::Mat> pyramid;
-  cv::buildOpticalFlowPyramid(flow_image(tracking_.flow_on_clahe ? prepared : grey, tracking_.flow_highpass_px), pyramid,
-                              win, tracking_.pyramid_levels);
+  const cv::Mat flow_input = flow_image(tracking_.flow_on_clahe ? prepared : grey, tracking_.flow_highpass_px);
+  cv::buildOpticalFlowPyramid(flow_input, pyramid, win, tracking_.pyramid_levels);
+  cv::Mat coarse;  // for phase correlation, made only when needed
   const int border = extractor_.options().border_px;
   if (has_previous_ && previous_.features.size() > 0) {
     const FlowTracker flow{previous_pyramid_, pyramid, tracking_, prepared.size(), border};
     std::vector<cv::Point2f> from;
     for (const cv::KeyPoint& k : previous_.features.keypoints) from.push_back(k.pt);
     std::vector<cv::Point2f> to;
-    const std::vector<char> ok = flow.track(from, to);
+    std::vector<char> ok = flow.track(from, to);
+    if (tracking_.recentre_on_loss &&
+        std::count(ok.begin(), ok.end(), 1) < static_cast<std::ptrdiff_t>(tracking_.min_tracks)) {
+      // The view jumped beyond the flow's reach (a fast move, a dropped frame): phase
+      // correlation of 160 x 120 images finds the whole view's shift, and the flow
+      // started there follows the points still in view; re-linking by descriptors
+      // would cost a whole-image SIFT (on simulated light skin ~0.5 s).
+      coarse = coarse_for_correlation(flow_input, kCorrelationShrink);
+      if (const auto shift = global_shift(previous_coarse_, coarse, kCorrelationShrink, tracking_.min_recentre_response)) {
+        std::vector<cv::Point2f> shifted_to;
+        std::vector<char> shifted_ok = flow.track(from, shifted_to, &*shift);
+        if (std::count(shifted_ok.begin(), shifted_ok.end(), 1) > std::count(ok.begin(), ok.end(), 1)) {
+          ok = std::move(shifted_ok);
+          to = std::move(shifted_to);
+          out.recentred_px = std::hypot(shift->x, shift->y);
+        }
+      }
+    }
     const FrameFeatures& before = previous_.features;
     std::vector<int> kept;
     for (std::size_t i = 0; i < from.size(); ++i) {
@@ -243,6 +301,9 @@ TrackedFeatures FeatureTrackFrontEnd::next(const cv::Mat& frame) {
   out.association_ms += ms_since(start);
 
   previous_pyramid_ = std::move(pyramid);
+  // Kept for the next frame's phase correlation in case its flow loses the view.
+  previous_coarse_ = tracking_.recentre_on_loss && coarse.empty() ? coarse_for_correlation(flow_input, kCorrelationShrink)
+                                                                  : coarse;
   previous_ = out;
   has_previous_ = true;
   return out;

@@ -46,6 +46,13 @@ struct FeatureTrackOptions {
   // removes the camera-fixed illumination falloff. On the planar sample and simulated
   // skin, no high-pass cost several times the full-SIFT front end's accuracy.
   int flow_highpass_px = 25;
+  // When fewer than min_tracks points survive the flow (the view jumped beyond the
+  // pyramid's reach), the flow is tried again from the whole view's shift that phase
+  // correlation of the two frames finds, if its normalised peak reaches
+  // min_recentre_response; only if that also fails are the tracks re-linked by
+  // descriptors.
+  bool recentre_on_loss = true;
+  double min_recentre_response = 0.02;
   // A point tracked forwards then backwards must land this close to where it started.
   double max_forward_backward_px = 0.5;
   // SIFT at least every N frames (1: every frame, the SIFT front end with ids).
@@ -106,6 +113,7 @@ struct TrackedFeatures {
   int carried = 0;   // tracks the flow followed from the previous frame
   int relinked = 0;  // tracks the flow lost that descriptor matching recovered
   int born = 0;      // new tracks from this keyframe's SIFT
+  double recentred_px = 0.0;  // the shift the flow was retried from after losing the view (0: not retried or no better)
   double sift_area = 0.0;  // fraction of the image the keyframe's SIFT searched
   int detected = 0;        // SIFT points the keyframe's search found
   int described = 0;       // of those, the ones described (the kept ones, or all in one pass)
@@ -142,6 +150,7 @@ class FeatureTrackFrontEnd {
   FeatureExtractor extractor_;
   FeatureTrackOptions tracking_;
   std::vector<cv::Mat> previous_pyramid_;
+  cv::Mat previous_coarse_;  // the last frame's flow image shrunk for phase correlation
   TrackedFeatures previous_;
   bool has_previous_ = false;
   int frames_since_keyframe_ = 0;

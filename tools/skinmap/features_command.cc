@@ -22,6 +22,7 @@ struct FeaturesCommandOptions {
   bool clahe_only = false;
   std::string json_out;
   std::string plot;
+  std::string mutual = "on";
   FeatureStudyOptions study;
 };
 
@@ -34,6 +35,7 @@ int run_features(FeaturesCommandOptions& options, const GlobalOptions& global) {
     options.study.channels.push_back(*channel);
   }
   options.study.with_and_without_clahe = !options.clahe_only;
+  options.study.matching.mutual = options.mutual == "on";
   TerminalProgress sink(choose_progress_style(global.json, global.quiet));
   CancelToken cancel;
   Progress progress(&sink, &cancel);
@@ -67,6 +69,12 @@ CommandRunner add_features_command(CLI::App& app, const GlobalOptions& global) {
       ->capture_default_str();
   cmd->add_option("--pairs", options->study.max_pairs, "Most pairs")->check(CLI::PositiveNumber)->capture_default_str();
   cmd->add_option("--threshold-px", options->study.ransac.threshold_px, "RANSAC inlier threshold")->capture_default_str();
+  cmd->add_option("--ratio", options->study.matching.ratio, "Lowe's ratio test: best below RATIO x second best")
+      ->check(CLI::Range(0.1, 1.0))
+      ->capture_default_str();
+  cmd->add_option("--mutual", options->mutual, "Also require the match to be best both ways")
+      ->check(CLI::IsMember({"on", "off"}))
+      ->capture_default_str();
   cmd->add_option("--out-json", options->json_out, "Also write the rows as JSON");
   cmd->add_option("--plot", options->plot, "Also write bar charts as PNG");
   return [options, &global] { return run_features(*options, global); };

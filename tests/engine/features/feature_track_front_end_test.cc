@@ -339,6 +339,7 @@ TEST(FeatureTrackFrontEnd, ARelinkDescribesOnlyItsStrongestCandidatesYetRelinksT
   const cv::Mat base = texture(7);
   FeatureTrackOptions options;
   options.relink_max_candidates = 1500;
+  options.recentre_on_loss = false;  // the re-link is what is under test
   FeatureTrackFrontEnd front_end(FeatureOptions{}, options, camera());
   const cv::Matx23d M0 = motion(0, 0, 0), M1 = motion(-180.0, 0, 0);
   const TrackedFeatures first = front_end.next(view(base, M0));
@@ -371,9 +372,29 @@ TEST(FeatureTrackFrontEnd, NoMotionKeepsEveryTrackAndKeyframesOnlyOnInterval) {
   }
 }
 
-TEST(FeatureTrackFrontEnd, AJumpTheFlowCannotFollowIsRelinkedByDescriptor) {
+TEST(FeatureTrackFrontEnd, AJumpTheFlowCannotFollowIsRecentredByPhaseCorrelation) {
   const cv::Mat base = texture(7);
   FeatureTrackFrontEnd front_end(FeatureOptions{}, FeatureTrackOptions{}, camera());
+  const cv::Matx23d M0 = motion(0, 0, 0), M1 = motion(-180.0, 0, 0);
+  const TrackedFeatures first = front_end.next(view(base, M0));
+  const TrackedFeatures second = front_end.next(view(base, M1));
+  std::printf("[ measure ] 180 px jump: recentred by %.1f px, %d of %zu tracks carried, %d re-linked\n",
+              second.recentred_px, second.carried, first.track_ids.size(), second.relinked);
+  EXPECT_NEAR(second.recentred_px, 180.0, 2.0);
+  EXPECT_EQ(second.relinked, 0);
+  // The points still in view after the jump (it moved ~28% of the width out) follow it.
+  EXPECT_GT(second.carried, static_cast<int>(first.track_ids.size() / 2));
+  const std::vector<double> errors = track_errors(first, M0, second, M1);
+  std::size_t close = 0;
+  for (double e : errors) close += e < 0.5 ? 1 : 0;
+  EXPECT_GT(close, errors.size() * 95 / 100);
+}
+
+TEST(FeatureTrackFrontEnd, AJumpTheFlowCannotFollowIsRelinkedByDescriptor) {
+  const cv::Mat base = texture(7);
+  FeatureTrackOptions options;
+  options.recentre_on_loss = false;  // the re-link is what is under test
+  FeatureTrackFrontEnd front_end(FeatureOptions{}, options, camera());
   const cv::Matx23d M0 = motion(0, 0, 0), M1 = motion(-180.0, 0, 0);
   const TrackedFeatures first = front_end.next(view(base, M0));
   const TrackedFeatures second = front_end.next(view(base, M1));
@@ -407,6 +428,9 @@ TEST(FeatureTrackFrontEnd, BadOptionsAndFramesAreRefusedByName) {
   options = {};
   options.relink_max_candidates = -5;
   EXPECT_NE(options.check().find("relink_max_candidates"), std::string::npos);
+  options = {};
+  options.min_recentre_response = 1.5;
+  EXPECT_NE(options.check().find("min_recentre_response"), std::string::npos);
   options = {};
   options.describe_separately_above = -1.0;
   EXPECT_NE(options.check().find("describe_separately_above"), std::string::npos);

@@ -133,34 +133,63 @@ TEST(PlanarTracker, ThesisSchemeWithoutReanchoringAlsoTracks) {
   EXPECT_LT(e.max_mm, 3.0);
 }
 
-// Dark skin, Lucas-Kanade between keyframes: the sweep's first step (4 mm, ~90 px) is
-// too far for the flow and too few descriptor matches pass, so the second frame is
-// placed by the marker alone. The marker looks the same after a quarter turn; taken
-// in the detector's own corner order that frame's world axes had turned, and every
-// later frame chained from it lay ~26 mm off.
-TEST(PlanarTracker, AFrameOnlyTheMarkerPlacesKeepsTheWorldsAxes) {
+// A 10 mm sweep over simulated dark skin, planar tracking with the Lucas-Kanade front
+// end (`recentre`: whether the flow is retried from the view's shift after a jump).
+struct DarkSkinKltRun {
+  PlanarTrackerOptions options;
+  PlanarTrackingResult result;
+  PoseErrors errors;
+};
+
+DarkSkinKltRun track_dark_skin_with_klt(bool recentre) {
   sim::SimulationOptions simulation;
   simulation.texture.tone = 4;
   simulation.path.length_mm = 10.0;
   const sim::SimulatedScene scene(simulation);
   sim::SceneCameraFrames frames(scene);
-  PlanarTrackerOptions options;
-  options.marker_size_mm = simulation.marker_size_mm;
-  options.front_end = PlanarFrontEnd::kKlt;
-  const PlanarTrackingResult result = track_planar(frames, scene.camera(), options, Progress::none());
+  DarkSkinKltRun run;
+  run.options.marker_size_mm = simulation.marker_size_mm;
+  run.options.front_end = PlanarFrontEnd::kKlt;
+  run.options.tracking.recentre_on_loss = recentre;
+  run.result = track_planar(frames, scene.camera(), run.options, Progress::none());
   GroundTruth truth;
   for (std::size_t i = 0; i < scene.frame_count(); ++i)
     truth.world_from_camera.push_back(scene.world_from_image(i) * scene.camera_from_image().inverse());
-  const PoseErrors e = relative_image_pose_errors(result, truth, scene.camera_from_image());
+  run.errors = relative_image_pose_errors(run.result, truth, scene.camera_from_image());
+  return run;
+}
+
+// Dark skin, the flow not re-centred after a jump: the sweep's first step (4 mm, ~90 px)
+// is too far for the flow and too few descriptor matches pass, so the second frame is
+// placed by the marker alone. The marker looks the same after a quarter turn; taken in
+// the detector's own corner order that frame's world axes had turned, and every later
+// frame chained from it lay ~26 mm off.
+TEST(PlanarTracker, AFrameOnlyTheMarkerPlacesKeepsTheWorldsAxes) {
+  const DarkSkinKltRun run = track_dark_skin_with_klt(false);
+  const PoseErrors& e = run.errors;
   int marker_only = 0;
-  for (std::size_t i = 1; i < result.frames.size(); ++i)
-    marker_only += result.frames[i].marker_anchored && result.frames[i].inliers < options.min_inliers ? 1 : 0;
+  for (std::size_t i = 1; i < run.result.frames.size(); ++i)
+    marker_only += run.result.frames[i].marker_anchored && run.result.frames[i].inliers < run.options.min_inliers ? 1 : 0;
   std::printf("[ measure ] tone 4 klt: %d frames placed by the marker alone; mean %.3f max %.3f mm, max %.3f deg\n",
               marker_only, e.mean_mm, e.max_mm, e.max_deg);
-  EXPECT_EQ(e.tracked, static_cast<int>(result.frames.size()));
+  EXPECT_EQ(e.tracked, static_cast<int>(run.result.frames.size()));
   EXPECT_GE(marker_only, 1);  // what this test is about: otherwise it proves nothing
   EXPECT_LT(e.max_mm, 3.0);
   EXPECT_LT(e.max_deg, 3.0);
+}
+
+// The same sweep with the flow re-centred on the view's shift after the jump (the
+// default): the first step is linked by hundreds of tracks instead of the marker alone.
+// Measured: 0.290 / 0.555 mm, against 1.038 / 1.914 mm without.
+TEST(PlanarTracker, ARecentredFlowLinksTheFirstStepOnDarkSkin) {
+  const DarkSkinKltRun run = track_dark_skin_with_klt(true);
+  const PoseErrors& e = run.errors;
+  std::printf("[ measure ] tone 4 klt, re-centred: first step %d inliers of %d; mean %.3f max %.3f mm, max %.3f deg\n",
+              run.result.frames[1].inliers, run.result.frames[1].matches, e.mean_mm, e.max_mm, e.max_deg);
+  EXPECT_EQ(e.tracked, static_cast<int>(run.result.frames.size()));
+  EXPECT_GE(run.result.frames[1].inliers, 100);
+  EXPECT_LT(e.max_mm, 1.0);
+  EXPECT_LT(e.max_deg, 1.0);
 }
 
 TEST(PlanarTracker, WithoutAMarkerScaleIsArbitraryButEveryFrameIsTracked) {
