@@ -1,5 +1,6 @@
 #include "engine/planar/planar_tracker.h"
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 
@@ -152,30 +153,47 @@ struct ChainResult {
   std::vector<PlanarFrameResult> frames;
 };
 
+// The homography from frame `reference` to frame i and the correspondences it came
+// from: shared tracks first, descriptors where the tracks do not join the two frames.
+struct Link {
+  std::vector<cv::DMatch> matches;
+  std::vector<Eigen::Vector2d> src, dst;  // ideal pixels in `reference` and in i
+  std::optional<HomographyEstimate> estimate;
+  bool supported(int min_inliers) const { return estimate && estimate->inlier_count >= min_inliers; }
+};
+
+Link estimate_link(const ChainInputs& in, std::size_t reference, std::size_t i) {
+  const PlanarTrackerOptions& options = in.options;
+  Link link;
+  const bool by_track = !in.track_ids.empty();
+  for (const bool tracks : {true, false}) {
+    if (tracks && !by_track) continue;
+    if (!tracks && by_track && link.supported(options.min_inliers)) break;
+    link.matches = tracks ? match_track_ids(in.track_ids[reference], in.track_ids[i])
+                          : match_descriptors(in.features[reference].descriptors, in.features[i].descriptors,
+                                              options.matching);
+    link.src.clear();
+    link.dst.clear();
+    for (const cv::DMatch& m : link.matches) {
+      link.src.push_back(in.features[reference].undistorted[static_cast<std::size_t>(m.queryIdx)]);
+      link.dst.push_back(in.features[i].undistorted[static_cast<std::size_t>(m.trainIdx)]);
+    }
+    link.estimate = estimate_homography(link.src, link.dst, options.homography);
+  }
+  return link;
+}
+
 // Links frame i to the tracked frame `reference`: the frame-to-frame homography, then
 // re-anchoring to the marker when it is visible. Returns whether i is now tracked.
 bool link_frame(const ChainInputs& in, std::size_t i, std::size_t reference, ChainResult& chain, double& seconds) {
   const PlanarTrackerOptions& options = in.options;
   PlanarFrameResult& out = chain.frames[i];
   const auto start = Clock::now();
-  std::vector<cv::DMatch> matches;
-  std::vector<Eigen::Vector2d> src, dst;
-  std::optional<HomographyEstimate> estimate;
-  // Shared tracks first; descriptors where the tracks do not join the two frames.
-  const bool by_track = !in.track_ids.empty();
-  for (const bool tracks : {true, false}) {
-    if (tracks && !by_track) continue;
-    if (!tracks && by_track && estimate && estimate->inlier_count >= options.min_inliers) break;
-    matches = tracks ? match_track_ids(in.track_ids[reference], in.track_ids[i])
-                     : match_descriptors(in.features[reference].descriptors, in.features[i].descriptors, options.matching);
-    src.clear();
-    dst.clear();
-    for (const cv::DMatch& m : matches) {
-      src.push_back(in.features[reference].undistorted[static_cast<std::size_t>(m.queryIdx)]);
-      dst.push_back(in.features[i].undistorted[static_cast<std::size_t>(m.trainIdx)]);
-    }
-    estimate = estimate_homography(src, dst, options.homography);
-  }
+  const Link link = estimate_link(in, reference, i);
+  const std::vector<cv::DMatch>& matches = link.matches;
+  const std::vector<Eigen::Vector2d>& src = link.src;
+  const std::vector<Eigen::Vector2d>& dst = link.dst;
+  const std::optional<HomographyEstimate>& estimate = link.estimate;
   seconds += seconds_since(start);
   std::optional<Eigen::Matrix3d> chained;
   if (estimate && estimate->inlier_count >= options.min_inliers) {
@@ -266,6 +284,11 @@ ChainResult chain_from_anchor(const ChainInputs& in, std::size_t anchor, const E
     }
   }
   return chain;
+}
+
+std::size_t tracked_count(const ChainResult& chain) {
+  return static_cast<std::size_t>(std::count_if(chain.image_from_world.begin(), chain.image_from_world.end(),
+                                                [](const auto& h) { return h.has_value(); }));
 }
 
 // The skin plane's normal in the anchor camera, from the chained image-to-image
@@ -384,7 +407,24 @@ PlanarTrackingResult track_planar(CameraFrameSource& frames, const CameraModel& 
   }
   ChainInputs inputs{features, track_ids, markers, camera, options, result.metric};
   progress.begin("track", 0);
+
   ChainResult chain = chain_from_anchor(inputs, anchor, anchor_homography, result.matching_seconds);
+  if (!result.metric && tracked_count(chain) <= 1) {
+    // Without a marker the world is the first frame's view; but a first step too long
+    // to match (dark skin, the simulator's 4 mm two-view baseline) leaves it alone and
+    // every frame untracked. The anchor is then the first frame that links to the next;
+    // the frames before it are linked backwards from there where they can be.
+    const auto start = Clock::now();
+    std::optional<std::size_t> linked;
+    for (std::size_t i = 1; i + 1 < n && !linked; ++i) {
+      if (estimate_link(inputs, i, i + 1).supported(options.min_inliers)) linked = i;
+    }
+    result.matching_seconds += seconds_since(start);
+    if (linked) {
+      anchor = *linked;
+      chain = chain_from_anchor(inputs, anchor, anchor_homography, result.matching_seconds);
+    }
+  }
   // The marker fixes position, scale and in-plane direction; its tilt is refined from
   // the plane-induced homography between the anchor and a frame with parallax, and the
   // chain is rebuilt from the refined anchor (image-to-image homographies do not depend

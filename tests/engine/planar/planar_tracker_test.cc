@@ -192,6 +192,34 @@ TEST(PlanarTracker, ARecentredFlowLinksTheFirstStepOnDarkSkin) {
   EXPECT_LT(e.max_deg, 1.0);
 }
 
+// No marker, dark skin, SIFT on every frame: the sweep's 4 mm first step is not matched
+// (15 inliers of the 25 needed on this patient), so a chain anchored at the first frame
+// tracked that frame alone; anchored at the first frame that links to the next, all
+// the others are tracked. Rotations do not depend on the arbitrary scale, so they are
+// checked against the truth.
+TEST(PlanarTracker, WithoutAMarkerAnUnmatchedFirstStepMovesTheAnchorInsteadOfLosingTheSweep) {
+  sim::SimulationOptions simulation;
+  simulation.seed = 4;
+  simulation.texture.tone = 4;
+  simulation.path.length_mm = 10.0;
+  const sim::SimulatedScene scene(simulation);
+  sim::SceneCameraFrames frames(scene);
+  PlanarTrackerOptions options;
+  options.marker_size_mm = 0.0;
+  const PlanarTrackingResult result = track_planar(frames, scene.camera(), options, Progress::none());
+  GroundTruth truth;
+  for (std::size_t i = 0; i < scene.frame_count(); ++i)
+    truth.world_from_camera.push_back(scene.world_from_image(i) * scene.camera_from_image().inverse());
+  const PoseErrors e = relative_image_pose_errors(result, truth, scene.camera_from_image());
+  std::printf("[ measure ] no marker, tone 4 seed 4: %d of %zu frames tracked, first frame %s (%d inliers); max %.3f deg\n",
+              e.tracked, result.frames.size(), result.frames[0].tracked ? "tracked" : "untracked",
+              result.frames[0].inliers, e.max_deg);
+  EXPECT_FALSE(result.metric);
+  EXPECT_FALSE(result.frames[0].tracked);  // what this test is about: otherwise it proves nothing
+  EXPECT_EQ(e.tracked, static_cast<int>(result.frames.size()) - 1);
+  EXPECT_LT(e.max_deg, 2.0);
+}
+
 TEST(PlanarTracker, WithoutAMarkerScaleIsArbitraryButEveryFrameIsTracked) {
   SKINMAP_REQUIRE_SHARED_DATA(dir, "sessions/plane-natural-linear");
   SessionBundle bundle = SessionBundle::open(dir, {}, Progress::none());
