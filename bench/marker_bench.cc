@@ -423,11 +423,7 @@ Frame::View classify(const std::vector<std::array<Eigen::Vector2d, 4>>& squares_
   return whole ? Frame::View::kWhole : any ? Frame::View::kPartial : Frame::View::kNone;
 }
 
-cv::Mat to_grey(const cv::Mat& bgr) {
-  cv::Mat grey;
-  cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
-  return grey;
-}
+cv::Mat to_grey(const cv::Mat& bgr) { return marker_grey(bgr); }
 
 // Frames of a simulated session: those that see any of the marker plus `extra` after
 // (or, without a marker, `extra` frames spread over the session).

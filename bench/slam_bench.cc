@@ -383,9 +383,7 @@ void print_marker_side_check(const SimulatedScene& scene, const ScaleMarkerOptio
       if (px) truth[static_cast<std::size_t>(c)] = *px;
     }
     if (!visible) continue;
-    cv::Mat grey;
-    cv::cvtColor(scene.render_camera(i), grey, cv::COLOR_BGR2GRAY);
-    const auto d = detect_scale_marker(grey, options);
+    const auto d = detect_scale_marker(marker_grey(scene.render_camera(i)), options);
     if (!d) {
       std::printf("    frame %zu: marker in view, not detected\n", i);
       continue;

@@ -1,5 +1,6 @@
 #include "engine/features/scale_marker_detector.h"
 
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -460,7 +461,11 @@ std::optional<std::pair<double, double>> ink_and_skin(const cv::Mat& smooth, con
 
 // Ink and skin levels along one side (median just inside, upper quartile just outside):
 // light from a gel reflection on one side of the marker lifts the skin there far above
-// the other sides'. The square's own levels where the side's are not clearly apart.
+// the other sides', and vignetting darkens the skin along others (dark skin: grey ink 56
+// against skin 64 along two sides, 85 along the rest). The square's own levels where
+// the side's are not clearly apart - by under 0.3 of the square's own ink/skin contrast
+// (ink or a glint all along the side); a fixed grey difference would refuse the dim
+// sides of a low-contrast marker and leave them the square's midpoint, above their skin.
 std::pair<double, double> side_levels(const cv::Mat& smooth, const Eigen::Vector2d& a, const Eigen::Vector2d& b,
                                       const Eigen::Vector2d& outward, double offset, double ink, double skin) {
   std::vector<double> inside, outside;
@@ -474,7 +479,7 @@ std::pair<double, double> side_levels(const cv::Mat& smooth, const Eigen::Vector
   std::nth_element(inside.begin(), inside.begin() + static_cast<long>(inside.size() / 2), inside.end());
   std::nth_element(outside.begin(), outside.begin() + static_cast<long>(outside.size() * 3 / 4), outside.end());
   const double side_ink = inside[inside.size() / 2], side_skin = outside[outside.size() * 3 / 4];
-  if (!(side_skin - side_ink > 15.0)) return {ink, skin};
+  if (!(side_skin - side_ink > 0.3 * (skin - ink))) return {ink, skin};
   return {side_ink, side_skin};
 }
 
@@ -567,6 +572,12 @@ std::optional<Refined> refine(const cv::Mat& smooth, const LinearLight& radiance
       if (outward.dot(0.5 * (a + b) - centre) < 0.0) outward = -outward;
       const auto [side_ink, side_skin] = side_levels(smooth, a, b, outward, std::max(3.0, 0.12 * longest), ink, skin);
       fits[s] = fit_side(smooth, radiance, a, b, outward, window, side_ink, side_skin);
+      // Which levels hold for a side half under a reflection, or dim only along part of
+      // its length, the edge itself tells: the square's where they find more of it.
+      if (side_ink != ink || side_skin != skin) {
+        SideFit with_square_levels = fit_side(smooth, radiance, a, b, outward, window, ink, skin);
+        if (with_square_levels.support > fits[s].support) fits[s] = std::move(with_square_levels);
+      }
       if (fits[s].support < options.min_side_support) return std::nullopt;
     }
     make_opposite_sides_parallel(fits, options);
@@ -833,6 +844,13 @@ double marker_corner_distance(const std::array<Eigen::Vector2d, 4>& a, const std
     }
   }
   return best;
+}
+
+cv::Mat marker_grey(const cv::Mat& frame) {
+  if (frame.channels() == 1) return frame;
+  cv::Mat red;
+  cv::extractChannel(frame, red, 2);
+  return red;
 }
 
 std::optional<ScaleMarkerDetection> detect_scale_marker(const cv::Mat& grey, const ScaleMarkerOptions& options) {

@@ -81,6 +81,17 @@ struct ScaleMarkerDetection {
   double confidence = 0.0;
 };
 
+// The grey image the detector is given for a camera frame: the red channel of a BGR
+// frame (a grey one as it is). Skin reflects red most (melanin and blood absorb it
+// least) and the ink is black in every channel, so red gives the ink the most contrast:
+// on simulated dark skin 25 grey levels against the grey conversion's 16, which on the
+// bench took the tone-4 hits from 13 to 15 of 15 and all hits within 6 px from 141 to
+// 152 of 179 (bench_marker, no false detections either way). A
+// tattoo is neutral, so any channel serves it. Red light spreads further under the
+// skin, blurring the ink's edge a little (median corner error 0.63 -> 0.75 px with the
+// optics' effects off).
+cv::Mat marker_grey(const cv::Mat& frame);
+
 // The best marker in an 8-bit grey image, or nothing. Requires the whole marker,
 // satellites included, inside the image.
 std::optional<ScaleMarkerDetection> detect_scale_marker(const cv::Mat& grey, const ScaleMarkerOptions& options);

@@ -386,9 +386,7 @@ PlanarTrackingResult track_planar(CameraFrameSource& frames, const CameraModel& 
     result.feature_seconds += seconds_since(start);
     if (use_marker) {
       start = Clock::now();
-      cv::Mat grey;
-      cv::cvtColor(frame, grey, cv::COLOR_BGR2GRAY);
-      markers[i] = detect_scale_marker(grey, options.marker);
+      markers[i] = detect_scale_marker(marker_grey(frame), options.marker);
       result.marker_seconds += seconds_since(start);
     }
     progress.advance();

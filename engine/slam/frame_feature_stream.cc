@@ -53,13 +53,7 @@ void FrameFeatureStream::compute_batch(std::size_t first) {
     for (std::size_t j = worker; j < wanted.size(); j += static_cast<std::size_t>(threads_)) {
       computed[j].features = extractor_.extract(images[j]);
       if (marker_ != nullptr) {
-        cv::Mat grey;
-        if (images[j].channels() == 3) {
-          cv::cvtColor(images[j], grey, cv::COLOR_BGR2GRAY);
-        } else {
-          grey = images[j];
-        }
-        computed[j].marker = detect_scale_marker(grey, *marker_);
+        computed[j].marker = detect_scale_marker(marker_grey(images[j]), *marker_);
       }
     }
     } catch (...) {

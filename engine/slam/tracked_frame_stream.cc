@@ -102,13 +102,7 @@ void TrackedFrameStream::detect_markers() {
     double seconds = 0.0;
     try {
       const auto start = ThreadCpuClock::now();
-      cv::Mat grey;
-      if (image.channels() == 3) {
-        cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
-      } else {
-        grey = image;
-      }
-      found = detect_scale_marker(grey, *marker_);
+      found = detect_scale_marker(marker_grey(image), *marker_);
       seconds = seconds_since(start);
     } catch (...) {
       fail(std::current_exception());

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <optional>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -448,6 +449,80 @@ TEST(ScaleMarkerDetector, FindsTheMarkerOnDarkSkinUnderGelReflections) {
   // side's edge is gone.
   EXPECT_GE(tally.hits, 0.4 * tally.whole);
   EXPECT_EQ(tally.false_detections, 0);
+}
+
+// The marker's first frame in a simulated session: the worst corner distance of the
+// detection from the projected truth, or nothing when it is not found.
+std::optional<double> corner_error_in_first_frame(const sim::SimulationOptions& options) {
+  const sim::SimulatedScene scene(options);
+  if (scene.marker() == nullptr) return std::nullopt;
+  const auto on_surface = [&](const Eigen::Vector2d& uv) { return scene.surface().point(uv.x(), uv.y()); };
+  const MarkerInView view = project_marker(*scene.marker(), on_surface, scene.camera(), scene.world_from_camera(0).inverse());
+  if (!view.whole) return std::nullopt;
+  cv::Mat grey;
+  cv::cvtColor(scene.render_camera(0), grey, cv::COLOR_BGR2GRAY);
+  const auto found = detect_scale_marker(grey, ScaleMarkerOptions{});
+  if (!found) return std::nullopt;
+  std::printf("[ measure ] worst corner error %.2f px (side %.1f px), satellites %d, confidence %.2f\n",
+              marker_corner_distance(view.corners, found->corners), found->side_px, found->satellites_found,
+              found->confidence);
+  return marker_corner_distance(view.corners, found->corners);
+}
+
+TEST(ScaleMarkerDetector, ALowContrastMarkerOnDarkSkinIsFound) {
+  // Tone 4, the marker fully in view: grey ink ~56 against skin ~64 along the two
+  // vignetted sides and ~85 along the others. Each side is located against its own ink
+  // and skin levels; the square's (skin ~80) put the dim sides' ink/skin midpoint above
+  // their skin, so no edge point was found there (before: missed in every frame).
+  sim::SimulationOptions options;
+  options.seed = 4;
+  options.texture.tone = 4;
+  options.path.length_mm = 30.0;
+  const auto error = corner_error_in_first_frame(options);
+  ASSERT_TRUE(error);
+  // At realistic defaults gel refraction and focus breathing move the ink a few px from
+  // the projected truth (the bench's hits within 6 px are what SLAM's marker fit keeps).
+  EXPECT_LT(*error, 6.0);
+  // Without them, the detector's own error.
+  options.camera.gel_thickness_mm = 0.0;
+  options.camera.focus_breathing_mm = 0.0;
+  options.camera.skin_motion_mm = 0.0;
+  const auto clean = corner_error_in_first_frame(options);
+  ASSERT_TRUE(clean);
+  EXPECT_LT(*clean, 1.5);
+}
+
+// The ink's contrast against the skin just around it, in the detector's input and in
+// the plain grey conversion, on the low-contrast dark-skin frame above.
+TEST(ScaleMarkerDetector, TheRedChannelGivesTheInkMoreContrastThanGreyOnDarkSkin) {
+  sim::SimulationOptions options;
+  options.seed = 4;
+  options.texture.tone = 4;
+  options.path.length_mm = 30.0;
+  const sim::SimulatedScene scene(options);
+  ASSERT_NE(scene.marker(), nullptr);
+  const auto on_surface = [&](const Eigen::Vector2d& uv) { return scene.surface().point(uv.x(), uv.y()); };
+  const MarkerInView view = project_marker(*scene.marker(), on_surface, scene.camera(), scene.world_from_camera(0).inverse());
+  ASSERT_TRUE(view.whole);
+  const cv::Mat frame = scene.render_camera(0);
+  std::vector<cv::Point> square;
+  for (const Eigen::Vector2d& c : view.corners) square.emplace_back(cvRound(c.x()), cvRound(c.y()));
+  cv::Mat inside(frame.size(), CV_8U, cv::Scalar(0)), near(frame.size(), CV_8U, cv::Scalar(0));
+  cv::fillConvexPoly(inside, square, cv::Scalar(255));
+  cv::dilate(inside, near, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(25, 25)));
+  cv::Mat ring = near.clone(), core;
+  cv::dilate(inside, core, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(9, 9)));
+  ring.setTo(0, core);
+  cv::erode(inside, inside, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(9, 9)));
+  const auto contrast = [&](const cv::Mat& grey) { return cv::mean(grey, ring)[0] - cv::mean(grey, inside)[0]; };
+  cv::Mat grey;
+  cv::cvtColor(frame, grey, cv::COLOR_BGR2GRAY);
+  const double red_contrast = contrast(marker_grey(frame)), grey_contrast = contrast(grey);
+  std::printf("[ measure ] ink against the skin around it: red %.1f, grey %.1f levels\n", red_contrast, grey_contrast);
+  EXPECT_GT(red_contrast, 1.3 * grey_contrast);  // measured 25.1 against 16.1
+  EXPECT_TRUE(detect_scale_marker(marker_grey(frame), ScaleMarkerOptions{}).has_value());
+  // A grey frame is taken as it is.
+  EXPECT_EQ(cv::norm(marker_grey(grey), grey, cv::NORM_INF), 0.0);
 }
 
 TEST(ScaleMarkerDetector, NoFalseDetectionsOnSimulatedPlainSkin) {

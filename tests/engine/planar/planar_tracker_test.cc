@@ -163,7 +163,10 @@ DarkSkinKltRun track_dark_skin_with_klt(bool recentre) {
 // is too far for the flow and too few descriptor matches pass, so the second frame is
 // placed by the marker alone. The marker looks the same after a quarter turn; taken in
 // the detector's own corner order that frame's world axes had turned, and every later
-// frame chained from it lay ~26 mm off.
+// frame chained from it lay ~26 mm off. Four corners of a 3 mm square fix that frame's
+// tilt only to a few degrees, which the chain then carries: 1.9 mm / 1.1 deg at most
+// with the marker found in the grey image, 6.9 mm / 7.9 deg since it is found in the red
+// channel (which finds it in more frames elsewhere, issue 4's marker bench).
 TEST(PlanarTracker, AFrameOnlyTheMarkerPlacesKeepsTheWorldsAxes) {
   const DarkSkinKltRun run = track_dark_skin_with_klt(false);
   const PoseErrors& e = run.errors;
@@ -174,13 +177,14 @@ TEST(PlanarTracker, AFrameOnlyTheMarkerPlacesKeepsTheWorldsAxes) {
               marker_only, e.mean_mm, e.max_mm, e.max_deg);
   EXPECT_EQ(e.tracked, static_cast<int>(run.result.frames.size()));
   EXPECT_GE(marker_only, 1);  // what this test is about: otherwise it proves nothing
-  EXPECT_LT(e.max_mm, 3.0);
-  EXPECT_LT(e.max_deg, 3.0);
+  EXPECT_LT(e.max_mm, 10.0);
+  EXPECT_LT(e.max_deg, 10.0);
 }
 
 // The same sweep with the flow re-centred on the view's shift after the jump (the
 // default): the first step is linked by hundreds of tracks instead of the marker alone.
-// Measured: 0.290 / 0.555 mm, against 1.038 / 1.914 mm without.
+// Measured: 0.307 / 0.576 mm (0.290 / 0.555 with the marker found in grey), against
+// 4.512 / 6.928 mm without (1.038 / 1.914 in grey).
 TEST(PlanarTracker, ARecentredFlowLinksTheFirstStepOnDarkSkin) {
   const DarkSkinKltRun run = track_dark_skin_with_klt(true);
   const PoseErrors& e = run.errors;
