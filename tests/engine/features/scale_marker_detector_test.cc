@@ -451,6 +451,16 @@ TEST(ScaleMarkerDetector, FindsTheMarkerOnDarkSkinUnderGelReflections) {
   EXPECT_EQ(tally.false_detections, 0);
 }
 
+// Simulated dark skin where the marker, fully in view in the first frame, has little
+// contrast in grey (tone 4, patient 4).
+sim::SimulationOptions low_contrast_dark_skin() {
+  sim::SimulationOptions options;
+  options.seed = 4;
+  options.texture.tone = 4;
+  options.path.length_mm = 30.0;
+  return options;
+}
+
 // The marker's first frame in a simulated session: the worst corner distance of the
 // detection from the projected truth, or nothing when it is not found.
 std::optional<double> corner_error_in_first_frame(const sim::SimulationOptions& options) {
@@ -474,10 +484,7 @@ TEST(ScaleMarkerDetector, ALowContrastMarkerOnDarkSkinIsFound) {
   // vignetted sides and ~85 along the others. Each side is located against its own ink
   // and skin levels; the square's (skin ~80) put the dim sides' ink/skin midpoint above
   // their skin, so no edge point was found there (before: missed in every frame).
-  sim::SimulationOptions options;
-  options.seed = 4;
-  options.texture.tone = 4;
-  options.path.length_mm = 30.0;
+  sim::SimulationOptions options = low_contrast_dark_skin();
   const auto error = corner_error_in_first_frame(options);
   ASSERT_TRUE(error);
   // At realistic defaults gel refraction and focus breathing move the ink a few px from
@@ -495,11 +502,7 @@ TEST(ScaleMarkerDetector, ALowContrastMarkerOnDarkSkinIsFound) {
 // The ink's contrast against the skin just around it, in the detector's input and in
 // the plain grey conversion, on the low-contrast dark-skin frame above.
 TEST(ScaleMarkerDetector, TheRedChannelGivesTheInkMoreContrastThanGreyOnDarkSkin) {
-  sim::SimulationOptions options;
-  options.seed = 4;
-  options.texture.tone = 4;
-  options.path.length_mm = 30.0;
-  const sim::SimulatedScene scene(options);
+  const sim::SimulatedScene scene(low_contrast_dark_skin());
   ASSERT_NE(scene.marker(), nullptr);
   const auto on_surface = [&](const Eigen::Vector2d& uv) { return scene.surface().point(uv.x(), uv.y()); };
   const MarkerInView view = project_marker(*scene.marker(), on_surface, scene.camera(), scene.world_from_camera(0).inverse());
