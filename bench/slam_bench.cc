@@ -32,7 +32,6 @@
 #include <vector>
 
 #include <Eigen/Geometry>
-#include <opencv2/imgproc.hpp>
 
 #include "bench/harness/bench_report.h"
 #include "engine/core/log.h"

@@ -4,7 +4,6 @@
 #include <array>
 #include <chrono>
 
-#include <opencv2/imgproc.hpp>
 
 #include "engine/core/error.h"
 #include "engine/estimators/homography.h"

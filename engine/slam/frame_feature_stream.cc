@@ -6,7 +6,6 @@
 #include <thread>
 #include <vector>
 
-#include <opencv2/imgproc.hpp>
 
 namespace skinmap {
 

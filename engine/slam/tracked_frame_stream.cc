@@ -3,7 +3,6 @@
 #include <chrono>
 #include <string>
 
-#include <opencv2/imgproc.hpp>
 
 #include "engine/core/error.h"
 #include "engine/features/thread_cpu_clock.h"
