@@ -406,15 +406,26 @@ PlanarTrackingResult track_planar(CameraFrameSource& frames, const CameraModel& 
   progress.begin("track", 0);
 
   ChainResult chain = chain_from_anchor(inputs, anchor, anchor_homography, result.matching_seconds);
-  if (!result.metric && tracked_count(chain) <= 1) {
-    // Without a marker the world is the first frame's view; but a first step too long
-    // to match (dark skin, the simulator's 4 mm two-view baseline) leaves it alone and
-    // every frame untracked. The anchor is then the first frame that links to the next;
-    // the frames before it are linked backwards from there where they can be.
+  if (tracked_count(chain) <= 1) {
+    // The anchor linked to no other frame: a first step too long to match (dark skin,
+    // the simulator's 4 mm two-view baseline) would leave every frame untracked. The
+    // anchor moves to the first later frame that links to the next - one that sees the
+    // marker, to stay metric, or else any, and the world is then that frame's view in
+    // arbitrary scale. Frames before it are linked backwards where they can be.
     const auto start = Clock::now();
-    std::optional<std::size_t> linked;
-    for (std::size_t i = 1; i + 1 < n && !linked; ++i) {
-      if (estimate_link(inputs, i, i + 1).supported(options.min_inliers)) linked = i;
+    const auto first_linked = [&](bool with_marker) -> std::optional<std::size_t> {
+      for (std::size_t i = anchor + 1; i + 1 < n; ++i) {
+        if (with_marker && !markers[i]) continue;
+        if (estimate_link(inputs, i, i + 1).supported(options.min_inliers)) return i;
+      }
+      return std::nullopt;
+    };
+    std::optional<std::size_t> linked = result.metric ? first_linked(true) : std::nullopt;
+    if (linked) {
+      anchor_homography = homography_from_marker(*markers[*linked], camera, options.marker_size_mm, std::nullopt);
+    } else if ((linked = first_linked(false))) {
+      result.metric = inputs.metric = false;
+      anchor_homography = unit_plane_homography(K);
     }
     result.matching_seconds += seconds_since(start);
     if (linked) {

@@ -133,30 +133,39 @@ TEST(PlanarTracker, ThesisSchemeWithoutReanchoringAlsoTracks) {
   EXPECT_LT(e.max_mm, 3.0);
 }
 
-// A 10 mm sweep over simulated dark skin, planar tracking with the Lucas-Kanade front
-// end (`recentre`: whether the flow is retried from the view's shift after a jump).
-struct DarkSkinKltRun {
+// A 10 mm sweep over simulated dark skin (patient `seed`), planar tracking with
+// `options`, with or without the marker; errors against the truth.
+struct DarkSkinRun {
   PlanarTrackerOptions options;
   PlanarTrackingResult result;
   PoseErrors errors;
 };
 
-DarkSkinKltRun track_dark_skin_with_klt(bool recentre) {
+DarkSkinRun track_dark_skin(std::uint32_t seed, PlanarTrackerOptions options, bool with_marker) {
   sim::SimulationOptions simulation;
+  simulation.seed = seed;
   simulation.texture.tone = 4;
   simulation.path.length_mm = 10.0;
   const sim::SimulatedScene scene(simulation);
   sim::SceneCameraFrames frames(scene);
-  DarkSkinKltRun run;
-  run.options.marker_size_mm = simulation.marker_size_mm;
-  run.options.front_end = PlanarFrontEnd::kKlt;
-  run.options.tracking.recentre_on_loss = recentre;
+  DarkSkinRun run;
+  run.options = std::move(options);
+  run.options.marker_size_mm = with_marker ? simulation.marker_size_mm : 0.0;
   run.result = track_planar(frames, scene.camera(), run.options, Progress::none());
   GroundTruth truth;
   for (std::size_t i = 0; i < scene.frame_count(); ++i)
     truth.world_from_camera.push_back(scene.world_from_image(i) * scene.camera_from_image().inverse());
   run.errors = relative_image_pose_errors(run.result, truth, scene.camera_from_image());
   return run;
+}
+
+// Patient 1 with the Lucas-Kanade front end (`recentre`: whether the flow is retried
+// from the view's shift after a jump).
+DarkSkinRun track_dark_skin_with_klt(bool recentre) {
+  PlanarTrackerOptions options;
+  options.front_end = PlanarFrontEnd::kKlt;
+  options.tracking.recentre_on_loss = recentre;
+  return track_dark_skin(1, options, true);
 }
 
 // Dark skin, the flow not re-centred after a jump: the sweep's first step (4 mm, ~90 px)
@@ -168,7 +177,7 @@ DarkSkinKltRun track_dark_skin_with_klt(bool recentre) {
 // with the marker found in the grey image, 6.9 mm / 7.9 deg since it is found in the red
 // channel (which finds it in more frames elsewhere, issue 4's marker bench).
 TEST(PlanarTracker, AFrameOnlyTheMarkerPlacesKeepsTheWorldsAxes) {
-  const DarkSkinKltRun run = track_dark_skin_with_klt(false);
+  const DarkSkinRun run = track_dark_skin_with_klt(false);
   const PoseErrors& e = run.errors;
   int marker_only = 0;
   for (std::size_t i = 1; i < run.result.frames.size(); ++i)
@@ -186,7 +195,7 @@ TEST(PlanarTracker, AFrameOnlyTheMarkerPlacesKeepsTheWorldsAxes) {
 // Measured: 0.307 / 0.576 mm (0.290 / 0.555 with the marker found in grey), against
 // 4.512 / 6.928 mm without (1.038 / 1.914 in grey).
 TEST(PlanarTracker, ARecentredFlowLinksTheFirstStepOnDarkSkin) {
-  const DarkSkinKltRun run = track_dark_skin_with_klt(true);
+  const DarkSkinRun run = track_dark_skin_with_klt(true);
   const PoseErrors& e = run.errors;
   std::printf("[ measure ] tone 4 klt, re-centred: first step %d inliers of %d; mean %.3f max %.3f mm, max %.3f deg\n",
               run.result.frames[1].inliers, run.result.frames[1].matches, e.mean_mm, e.max_mm, e.max_deg);
@@ -202,19 +211,9 @@ TEST(PlanarTracker, ARecentredFlowLinksTheFirstStepOnDarkSkin) {
 // the others are tracked. Rotations do not depend on the arbitrary scale, so they are
 // checked against the truth.
 TEST(PlanarTracker, WithoutAMarkerAnUnmatchedFirstStepMovesTheAnchorInsteadOfLosingTheSweep) {
-  sim::SimulationOptions simulation;
-  simulation.seed = 4;
-  simulation.texture.tone = 4;
-  simulation.path.length_mm = 10.0;
-  const sim::SimulatedScene scene(simulation);
-  sim::SceneCameraFrames frames(scene);
-  PlanarTrackerOptions options;
-  options.marker_size_mm = 0.0;
-  const PlanarTrackingResult result = track_planar(frames, scene.camera(), options, Progress::none());
-  GroundTruth truth;
-  for (std::size_t i = 0; i < scene.frame_count(); ++i)
-    truth.world_from_camera.push_back(scene.world_from_image(i) * scene.camera_from_image().inverse());
-  const PoseErrors e = relative_image_pose_errors(result, truth, scene.camera_from_image());
+  const DarkSkinRun run = track_dark_skin(4, PlanarTrackerOptions{}, false);
+  const PlanarTrackingResult& result = run.result;
+  const PoseErrors& e = run.errors;
   std::printf("[ measure ] no marker, tone 4 seed 4: %d of %zu frames tracked, first frame %s (%d inliers); max %.3f deg\n",
               e.tracked, result.frames.size(), result.frames[0].tracked ? "tracked" : "untracked",
               result.frames[0].inliers, e.max_deg);
@@ -222,6 +221,21 @@ TEST(PlanarTracker, WithoutAMarkerAnUnmatchedFirstStepMovesTheAnchorInsteadOfLos
   EXPECT_FALSE(result.frames[0].tracked);  // what this test is about: otherwise it proves nothing
   EXPECT_EQ(e.tracked, static_cast<int>(result.frames.size()) - 1);
   EXPECT_LT(e.max_deg, 2.0);
+}
+
+// The same sweep with its marker: found (on the red channel) in the first frames, so
+// the chain started at frame 0, which links to nothing, and held that frame alone. The
+// anchor moves to the next frame that sees the marker and links to its neighbour, and
+// the scale stays metric.
+TEST(PlanarTracker, AMarkerFrameThatLinksToNoOtherHandsTheAnchorToTheNextMarkerFrame) {
+  const DarkSkinRun run = track_dark_skin(4, PlanarTrackerOptions{}, true);
+  const PoseErrors& e = run.errors;
+  std::printf("[ measure ] marker, tone 4 seed 4: %d of %zu frames tracked, metric %d; mean %.3f max %.3f mm, max %.3f deg\n",
+              e.tracked, run.result.frames.size(), run.result.metric, e.mean_mm, e.max_mm, e.max_deg);
+  ASSERT_TRUE(run.result.metric);
+  EXPECT_GE(e.tracked, static_cast<int>(run.result.frames.size()) - 1);
+  EXPECT_LT(e.max_mm, 3.0);
+  EXPECT_LT(e.max_deg, 3.0);
 }
 
 TEST(PlanarTracker, WithoutAMarkerScaleIsArbitraryButEveryFrameIsTracked) {
