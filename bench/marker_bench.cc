@@ -423,8 +423,6 @@ Frame::View classify(const std::vector<std::array<Eigen::Vector2d, 4>>& squares_
   return whole ? Frame::View::kWhole : any ? Frame::View::kPartial : Frame::View::kNone;
 }
 
-cv::Mat to_grey(const cv::Mat& bgr) { return marker_grey(bgr); }
-
 // Frames of a simulated session: those that see any of the marker plus `extra` after
 // (or, without a marker, `extra` frames spread over the session).
 Group simulated_group(const std::string& name, const sim::SimulationOptions& options, int extra) {
@@ -458,7 +456,7 @@ Group simulated_group(const std::string& name, const sim::SimulationOptions& opt
   for (std::size_t i : chosen) {
     Frame f;
     f.label = name + " frame " + std::to_string(i);
-    f.grey = to_grey(scene.render_camera(i));
+    f.grey = marker_grey(scene.render_camera(i));
     if (!projected[i].empty()) {
       f.view = classify(projected[i], camera);
       f.corners = projected[i][0];
@@ -504,7 +502,7 @@ Group sample_group(const std::string& name, const fs::path& dir) {
     }
     Frame f;
     f.label = name + " frame " + std::to_string(i);
-    f.grey = to_grey(bundle.camera_frame(i));
+    f.grey = marker_grey(bundle.camera_frame(i));
     f.view = classify(squares, camera);
     f.corners = squares[0];
     group.frames.push_back(std::move(f));
@@ -520,7 +518,7 @@ Group photo_group(const fs::path& dir) {
   }
   std::sort(files.begin(), files.end());
   for (const fs::path& file : files) {
-    cv::Mat grey = cv::imread(file.string(), cv::IMREAD_GRAYSCALE);
+    cv::Mat grey = marker_grey(cv::imread(file.string(), cv::IMREAD_COLOR));
     cv::resize(grey, grey, cv::Size(640, grey.rows * 640 / grey.cols), 0, 0, cv::INTER_AREA);
     group.frames.push_back({file.stem().string(), grey, Frame::View::kNone, {}});
   }

@@ -86,6 +86,7 @@ cv::Mat flow_image(const cv::Mat& grey, int highpass_px) {
 
 // The flow image shrunk for phase correlation, as floats.
 cv::Mat coarse_for_correlation(const cv::Mat& flow, int shrink) {
+  if (flow.empty()) return {};
   cv::Mat small, real;
   cv::resize(flow, small, cv::Size(flow.cols / shrink, flow.rows / shrink), 0, 0, cv::INTER_AREA);
   small.convertTo(real, CV_32F);
@@ -211,7 +212,7 @@ FeatureTrackFrontEnd::FeatureTrackFrontEnd(FeatureOptions features, FeatureTrack
 
 void FeatureTrackFrontEnd::reset() {
   previous_pyramid_.clear();
-  previous_coarse_.release();
+  previous_flow_input_.release();
   previous_ = TrackedFeatures{};
   has_previous_ = false;
   frames_since_keyframe_ = 0;
@@ -242,7 +243,6 @@ TrackedFeatures FeatureTrackFrontEnd::next(const cv::Mat& frame) {
   std::vector<cv::Mat> pyramid;
   const cv::Mat flow_input = flow_image(tracking_.flow_on_clahe ? prepared : grey, tracking_.flow_highpass_px);
   cv::buildOpticalFlowPyramid(flow_input, pyramid, win, tracking_.pyramid_levels);
-  cv::Mat coarse;  // for phase correlation, made only when needed
   const int border = extractor_.options().border_px;
   if (has_previous_ && previous_.features.size() > 0) {
     const FlowTracker flow{previous_pyramid_, pyramid, tracking_, prepared.size(), border};
@@ -256,8 +256,9 @@ TrackedFeatures FeatureTrackFrontEnd::next(const cv::Mat& frame) {
       // correlation of 160 x 120 images finds the whole view's shift, and the flow
       // started there follows the points still in view; re-linking by descriptors
       // would cost a whole-image SIFT (on simulated light skin ~0.5 s).
-      coarse = coarse_for_correlation(flow_input, kCorrelationShrink);
-      if (const auto shift = global_shift(previous_coarse_, coarse, kCorrelationShrink, tracking_.min_recentre_response)) {
+      if (const auto shift = global_shift(coarse_for_correlation(previous_flow_input_, kCorrelationShrink),
+                                          coarse_for_correlation(flow_input, kCorrelationShrink), kCorrelationShrink,
+                                          tracking_.min_recentre_response)) {
         std::vector<cv::Point2f> shifted_to;
         std::vector<char> shifted_ok = flow.track(from, shifted_to, &*shift);
         if (std::count(shifted_ok.begin(), shifted_ok.end(), 1) > std::count(ok.begin(), ok.end(), 1)) {
@@ -301,9 +302,7 @@ TrackedFeatures FeatureTrackFrontEnd::next(const cv::Mat& frame) {
   out.association_ms += ms_since(start);
 
   previous_pyramid_ = std::move(pyramid);
-  // Kept for the next frame's phase correlation in case its flow loses the view.
-  previous_coarse_ = tracking_.recentre_on_loss && coarse.empty() ? coarse_for_correlation(flow_input, kCorrelationShrink)
-                                                                  : coarse;
+  previous_flow_input_ = flow_input;  // for the next frame's phase correlation, should its flow lose the view
   previous_ = out;
   has_previous_ = true;
   return out;

@@ -150,7 +150,7 @@ class FeatureTrackFrontEnd {
   FeatureExtractor extractor_;
   FeatureTrackOptions tracking_;
   std::vector<cv::Mat> previous_pyramid_;
-  cv::Mat previous_coarse_;  // the last frame's flow image shrunk for phase correlation
+  cv::Mat previous_flow_input_;  // the last frame's flow image, for phase correlation after a loss
   TrackedFeatures previous_;
   bool has_previous_ = false;
   int frames_since_keyframe_ = 0;

@@ -60,8 +60,7 @@ TEST(ScaleMarkerDetector, FindsTheMarkerWhereverItIsFullyVisibleAndNowhereElse) 
       const auto px = camera.project(camera_from_world * p);
       marker_visible = marker_visible && px && camera.in_image(*px, 2.0);
     }
-    cv::Mat grey;
-    cv::cvtColor(bundle.camera_frame(i), grey, cv::COLOR_BGR2GRAY);
+    const cv::Mat grey = marker_grey(bundle.camera_frame(i));  // what the trackers give the detector
     const auto found = detect_scale_marker(grey, ScaleMarkerOptions{});
     if (!square_visible) {
       if (found) ++false_detections;
@@ -97,7 +96,7 @@ TEST(ScaleMarkerDetector, NoFalseDetectionsOnRealSkin) {
   int images = 0, detections = 0;
   for (const auto& entry : fs::directory_iterator(dir)) {
     if (entry.path().extension() != ".jpg") continue;
-    cv::Mat grey = cv::imread(entry.path().string(), cv::IMREAD_GRAYSCALE);
+    cv::Mat grey = marker_grey(cv::imread(entry.path().string(), cv::IMREAD_COLOR));
     // Bring each photo to the probe camera's 640-pixel width.
     cv::resize(grey, grey, cv::Size(640, grey.rows * 640 / grey.cols), 0, 0, cv::INTER_AREA);
     ++images;
@@ -159,8 +158,7 @@ TEST(ScaleMarkerDetector, FindsTheMarkerOnTheRealTattooSample) {
     const MarkerInView view = project_marker(m, on_cylinder, camera, camera_from_world);
     const bool all_in = view.whole, any_in = view.any;
     const std::array<Eigen::Vector2d, 4>& corners = view.corners;
-    cv::Mat grey;
-    cv::cvtColor(bundle.camera_frame(i), grey, cv::COLOR_BGR2GRAY);
+    const cv::Mat grey = marker_grey(bundle.camera_frame(i));  // what the trackers give the detector
     const auto found = detect_scale_marker(grey, ScaleMarkerOptions{});
     if (all_in) ++whole;
     if (!found) continue;
@@ -367,8 +365,7 @@ SimulatedTally detect_in_simulation(const sim::SimulationOptions& options, std::
     }
     const bool whole = view.whole, any = view.any;
     const std::array<Eigen::Vector2d, 4>& corners = view.corners;
-    cv::Mat grey;
-    cv::cvtColor(scene.render_camera(i), grey, cv::COLOR_BGR2GRAY);
+    const cv::Mat grey = marker_grey(scene.render_camera(i));  // what the trackers give the detector
     const auto found = detect_scale_marker(grey, ScaleMarkerOptions{});
     if (whole) ++tally.whole;
     if (!found) continue;

@@ -24,4 +24,12 @@ SimulatedSlamRun run_slam_on(const sim::SimulatedScene& scene, const SlamOptions
   return r;
 }
 
+sim::SimulationOptions limb_sweep(double length_mm) {
+  sim::SimulationOptions simulation;
+  simulation.seed = 11;
+  simulation.surface = sim::SurfaceType::kCylinder;
+  simulation.path.length_mm = length_mm;
+  return simulation;
+}
+
 }  // namespace skinmap

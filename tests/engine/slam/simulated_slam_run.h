@@ -18,4 +18,7 @@ struct SimulatedSlamRun {
 
 SimulatedSlamRun run_slam_on(const sim::SimulatedScene& scene, const SlamOptions& options);
 
+// A realistic linear sweep over a limb (patient 11, the simulator's inter-frame effects on).
+sim::SimulationOptions limb_sweep(double length_mm);
+
 }  // namespace skinmap

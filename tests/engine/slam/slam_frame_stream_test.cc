@@ -21,17 +21,8 @@ StreamRun run(const sim::SimulatedScene& scene, FrameStreamKind stream) {
   return run_slam_on(scene, options);
 }
 
-// A realistic 30 mm sweep over a limb (gel drift, skin motion, focus breathing on).
-sim::SimulationOptions limb_sweep() {
-  sim::SimulationOptions simulation;
-  simulation.seed = 11;
-  simulation.surface = sim::SurfaceType::kCylinder;
-  simulation.path.length_mm = 30.0;
-  return simulation;
-}
-
 TEST(SlamFrameStream, LucasKanadeStreamTracksEveryFrameWithSiftOnAFifthOfThemAndFullSiftsMeanError) {
-  const sim::SimulatedScene scene(limb_sweep());
+  const sim::SimulatedScene scene(limb_sweep(30.0));
   const StreamRun sift = run(scene, FrameStreamKind::kSiftEveryFrame);
   const StreamRun klt = run(scene, FrameStreamKind::kTrackedKeyframes);
   EXPECT_EQ(sift.tracked, scene.frame_count());
@@ -48,7 +39,7 @@ TEST(SlamFrameStream, LucasKanadeStreamTracksEveryFrameWithSiftOnAFifthOfThemAnd
 }
 
 TEST(SlamFrameStream, LucasKanadeStreamGivesIdenticalPosesOnEveryRun) {
-  sim::SimulationOptions simulation = limb_sweep();
+  sim::SimulationOptions simulation = limb_sweep(30.0);
   simulation.path.length_mm = 15.0;
   const sim::SimulatedScene scene(simulation);
   const StreamRun a = run(scene, FrameStreamKind::kTrackedKeyframes);
@@ -62,7 +53,7 @@ TEST(SlamFrameStream, LucasKanadeStreamGivesIdenticalPosesOnEveryRun) {
 }
 
 TEST(SlamFrameStream, RefusesBadTrackOptionsNamingTheField) {
-  const sim::SimulatedScene scene(limb_sweep());
+  const sim::SimulatedScene scene(limb_sweep(30.0));
   sim::SceneCameraFrames frames(scene);
   SlamOptions options;
   options.stream = FrameStreamKind::kTrackedKeyframes;

@@ -7,20 +7,13 @@
 #include "engine/simulation/scene_camera_frames.h"
 #include "engine/simulation/simulator.h"
 #include "engine/slam/skin_slam.h"
+#include "tests/engine/slam/simulated_slam_run.h"
 
 namespace skinmap {
 namespace {
 
-sim::SimulationOptions limb_sweep() {
-  sim::SimulationOptions simulation;
-  simulation.seed = 11;
-  simulation.surface = sim::SurfaceType::kCylinder;
-  simulation.path.length_mm = 25.0;
-  return simulation;
-}
-
 TEST(TrackedFrameStream, GivesEveryFrameDescribedFeaturesWithSiftOnFewFramesAndRepeats) {
-  const sim::SimulatedScene scene(limb_sweep());
+  const sim::SimulatedScene scene(limb_sweep(25.0));
   const SlamOptions defaults;
   std::vector<FrameFeatures> first;
   std::size_t sift_frames = 0;
@@ -49,7 +42,7 @@ TEST(TrackedFrameStream, GivesEveryFrameDescribedFeaturesWithSiftOnFewFramesAndR
 }
 
 TEST(TrackedFrameStream, MarkerSearchOnItsOwnThreadLeavesTheFeaturesAlone) {
-  const sim::SimulatedScene scene(limb_sweep());
+  const sim::SimulatedScene scene(limb_sweep(25.0));
   const SlamOptions defaults;
   sim::SceneCameraFrames plain_frames(scene), marker_frames(scene);
   TrackedFrameStream plain(plain_frames, defaults.features, defaults.tracks, scene.camera(), nullptr);
@@ -66,7 +59,7 @@ TEST(TrackedFrameStream, MarkerSearchOnItsOwnThreadLeavesTheFeaturesAlone) {
 }
 
 TEST(TrackedFrameStream, RefusesAReleasedFrameNamingIt) {
-  const sim::SimulatedScene scene(limb_sweep());
+  const sim::SimulatedScene scene(limb_sweep(25.0));
   sim::SceneCameraFrames frames(scene);
   const SlamOptions defaults;
   TrackedFrameStream stream(frames, defaults.features, defaults.tracks, scene.camera(), nullptr);
