@@ -40,6 +40,7 @@
 #include "engine/simulation/scene_camera_frames.h"
 #include "engine/simulation/simulator.h"
 #include "engine/io/session_bundle.h"
+#include "engine/pipelines/relocalization.h"
 #include "engine/slam/frame_tracker.h"
 #include "engine/slam/map_descriptor_index.h"
 #include "engine/slam/skin_slam.h"
@@ -410,12 +411,14 @@ struct RelocalizationFigures {
 // Each frame of `scene` matched against the whole map with no pose prior (thesis 2.4).
 // Errors against `reference` (camera_from_world in the map's frame for each frame), or
 // nothing where the reference is unknown; keyframes of the map's own session skipped
-// as in the thesis (their descriptors are in the map).
+// as in the thesis (their descriptors are in the map). `retrieval`: `skinmap
+// relocalize`'s by default.
 RelocalizationFigures relocalize_all(const SlamResult& map, const SimulatedScene& scene,
-                                     const std::vector<std::optional<Rigid3>>& reference, bool skip_keyframes) {
+                                     const std::vector<std::optional<Rigid3>>& reference, bool skip_keyframes,
+                                     const RetrievalOptions& retrieval = relocalization_retrieval_defaults()) {
   const SlamOptions defaults;
-  const FeatureExtractor extractor(defaults.features, scene.camera());
-  const MapDescriptorIndex index(map.map, defaults.retrieval);
+  const FeatureExtractor extractor(RelocalizationOptions{}.features, scene.camera());
+  const MapDescriptorIndex index(map.map, retrieval);
   const ViewGeometry view{scene.camera().K(), scene.camera().width(), scene.camera().height()};
   std::vector<bool> keyframe(scene.frame_count(), false);
   if (skip_keyframes) {
@@ -446,6 +449,15 @@ RelocalizationFigures relocalize_all(const SlamResult& map, const SimulatedScene
     f.mean_deg /= f.found;
   }
   return f;
+}
+
+// Same-run baseline for retrieval: plain SIFT distances and loop detection's leaf
+// count, as `skinmap relocalize` searched until session 10.
+RetrievalOptions plain_sift_retrieval() {
+  RetrievalOptions r;
+  r.root_sift = false;
+  r.checks = 128;
+  return r;
 }
 
 void add_relocalization(bench::BenchReport& report, const std::string& label, const RelocalizationFigures& f) {
@@ -642,6 +654,8 @@ int main(int argc, char** argv) {
         std::vector<std::optional<Rigid3>> own;
         for (const SlamFrame& f : out.slam.frames) own.push_back(f.tracked ? std::optional<Rigid3>(f.camera_from_world) : std::nullopt);
         add_relocalization(report, label + ", relocalized in its own map", relocalize_all(out.slam, scene, own, true));
+        add_relocalization(report, label + ", relocalized in its own map, baseline",
+                           relocalize_all(out.slam, scene, own, true, plain_sift_retrieval()));
       }
       if (full && relocalization && c.name.find("plane linear natural") != std::string::npos && out.slam.metric) {
         // A second visit under other lighting and exposure, against ground truth brought into
@@ -656,6 +670,8 @@ int main(int argc, char** argv) {
           truth_in_map.emplace_back((truth_from_map.inverse() * revisit.world_from_camera(i)).inverse());
         }
         add_relocalization(report, label + ", second visit relocalized", relocalize_all(out.slam, revisit, truth_in_map, false));
+        add_relocalization(report, label + ", second visit relocalized, baseline",
+                           relocalize_all(out.slam, revisit, truth_in_map, false, plain_sift_retrieval()));
       }
       if (full && !comparison) {
         nlohmann::json curve = nlohmann::json::array();

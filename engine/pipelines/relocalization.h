@@ -15,9 +15,19 @@
 
 namespace skinmap {
 
+// A later visit is localised offline, frame by frame, so its retrieval can afford 4x
+// the kd-tree leaves of skin SLAM's loop detection: nearer to the exact neighbours, it
+// refuses more wrong ones (bench_slam, plane sweep relocalized in its own map: precision
+// 0.888 -> 0.907 at the same recall).
+inline RetrievalOptions relocalization_retrieval_defaults() {
+  RetrievalOptions r;
+  r.checks = 512;
+  return r;
+}
+
 struct RelocalizationOptions {
   FeatureOptions features = slam_feature_defaults();
-  RetrievalOptions retrieval;
+  RetrievalOptions retrieval = relocalization_retrieval_defaults();
   TrackingOptions tracking;
   // Track from the previous frame when retrieval fails (else such frames stay untracked).
   bool track_between_frames = true;

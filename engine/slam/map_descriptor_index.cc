@@ -22,6 +22,22 @@ std::string RetrievalOptions::check() const {
   return {};
 }
 
+namespace {
+
+// One 128-float row into the space the index searches (RetrievalOptions::root_sift).
+void index_row(const float* in, bool root_sift, float* out) {
+  if (!root_sift) {
+    std::copy(in, in + 128, out);
+    return;
+  }
+  float l1 = 0.0f;
+  for (int i = 0; i < 128; ++i) l1 += std::abs(in[i]);
+  const float scale = l1 > 0.0f ? 512.0f * 512.0f / l1 : 0.0f;
+  for (int i = 0; i < 128; ++i) out[i] = std::sqrt(std::abs(in[i]) * scale);
+}
+
+}  // namespace
+
 struct MapDescriptorIndex::Impl {
   RetrievalOptions options;
   // FLANN keeps pointers to the rows, so every block of rows lives as long as the index.
@@ -43,7 +59,7 @@ struct MapDescriptorIndex::Impl {
     for (int p : points) {
       const cv::Mat& d = map.point(p).descriptors;
       for (int r = 0; r < d.rows; ++r) {
-        std::copy(d.ptr<float>(r), d.ptr<float>(r) + 128, out);
+        index_row(d.ptr<float>(r), options.root_sift, out);
         out += 128;
         rows_of_point[static_cast<std::size_t>(p)].push_back(point_of_row.size());
         point_of_row.push_back(p);
@@ -118,7 +134,8 @@ std::vector<PointMatch> MapDescriptorIndex::retrieve(const FrameFeatures& featur
   const RetrievalOptions& o = impl_->options;
   const int rows = static_cast<int>(features.size());
   const int k = std::min<int>(o.neighbours, static_cast<int>(impl_->active_rows));
-  cv::Mat queries = features.descriptors.isContinuous() ? features.descriptors : features.descriptors.clone();
+  cv::Mat queries(rows, 128, CV_32F);
+  for (int q = 0; q < rows; ++q) index_row(features.descriptors.ptr<float>(q), o.root_sift, queries.ptr<float>(q));
   flann::Matrix<float> query(queries.ptr<float>(), static_cast<std::size_t>(rows), 128);
   std::vector<int> indices(static_cast<std::size_t>(rows * k));
   std::vector<float> squared(static_cast<std::size_t>(rows * k));

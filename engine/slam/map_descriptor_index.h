@@ -31,6 +31,11 @@ struct RetrievalOptions {
   double ratio = 0.8;       // kDistinctPointRatio
   double c1 = 0.7, c2 = 0.7;  // kThesis, as in the thesis
   float max_distance = 300.0f;
+  // Search in RootSIFT space (Arandjelovic and Zisserman 2012: the Hellinger kernel on
+  // L1-normalised SIFT, i.e. Euclidean on its element-wise square roots, scaled here to
+  // SIFT's norm of 512 so that distances keep their meaning): a few large histogram
+  // bins no longer dominate the distance. false: plain SIFT, as in the thesis.
+  bool root_sift = true;
   int trees = 4;
   int checks = 128;         // leaves visited per query: speed against recall
 

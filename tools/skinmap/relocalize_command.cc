@@ -18,6 +18,7 @@ struct RelocalizeCommandOptions {
   std::string session;
   std::string out;
   std::string criterion = "distinct";
+  std::string descriptors = "rootsift";
   RelocalizationOptions relocalization;
 };
 
@@ -27,6 +28,7 @@ int run_relocalize(RelocalizeCommandOptions& options, const GlobalOptions& globa
   Progress progress(&sink, &cancel);
   options.relocalization.retrieval.criterion =
       options.criterion == "thesis" ? RetrievalCriterion::kThesis : RetrievalCriterion::kDistinctPointRatio;
+  options.relocalization.retrieval.root_sift = options.descriptors == "rootsift";
   SessionBundle bundle = SessionBundle::open(options.session, {}, progress);
   const RelocalizationSummary summary =
       relocalize_session(bundle, options.map, options.relocalization, options.out, progress);
@@ -62,6 +64,14 @@ CommandRunner add_relocalize_command(CLI::App& app, const GlobalOptions& global)
       ->check(CLI::IsMember({"distinct", "thesis"}))
       ->capture_default_str();
   cmd->add_option("--ratio", options->relocalization.retrieval.ratio, "Ratio for the distinct criterion")
+      ->capture_default_str();
+  cmd->add_option("--descriptors", options->descriptors,
+                  "Descriptor space of the search: rootsift (Hellinger distance) or sift (plain, as the thesis)")
+      ->check(CLI::IsMember({"rootsift", "sift"}))
+      ->capture_default_str();
+  cmd->add_option("--checks", options->relocalization.retrieval.checks,
+                  "kd-tree leaves visited per query (more: nearer exact neighbours, slower)")
+      ->check(CLI::Range(1, 1 << 20))
       ->capture_default_str();
   cmd->add_flag("!--no-tracking", options->relocalization.track_between_frames,
                 "Only retrieval: leave frames it cannot place untracked");

@@ -78,6 +78,49 @@ TEST(MapDescriptorIndex, RetrievesTheRightPointsWithBothCriteria) {
   }
 }
 
+// A map of one keyframe whose every point has one of `descriptors` (1 x 128 each).
+SkinMap map_of(const std::vector<cv::Mat>& descriptors) {
+  SkinMap map;
+  Keyframe frame;
+  for (const cv::Mat& d : descriptors) {
+    frame.features.keypoints.emplace_back(0.f, 0.f, 1.f);
+    frame.features.undistorted.emplace_back(0.0, 0.0);
+    frame.features.descriptors.push_back(d);
+  }
+  map.add_keyframe(std::move(frame));
+  for (std::size_t p = 0; p < descriptors.size(); ++p) {
+    map.add_observation(map.add_point(Eigen::Vector3d::Zero()), 0, static_cast<int>(p));
+  }
+  return map;
+}
+
+// Two large bins and many small ones, as SIFT histograms are. Candidate A has the
+// query's large bins exactly but none of its small ones; B shares every small bin and
+// moves 50 between the large ones. Euclidean distance (56 against 71) prefers A; the
+// Hellinger distance of RootSIFT, which weighs how the whole histogram is spread,
+// prefers B (Bhattacharyya coefficient 0.996 against 0.62).
+TEST(MapDescriptorIndex, RootSiftRanksByTheHellingerDistance) {
+  auto descriptor = [](float big0, float big1, float small) {
+    cv::Mat d(1, 128, CV_32F, cv::Scalar(small));
+    d.at<float>(0) = big0;
+    d.at<float>(1) = big1;
+    return d;
+  };
+  const SkinMap map = map_of({descriptor(200, 200, 0), descriptor(150, 250, 5)});
+  FrameFeatures query;
+  query.keypoints.emplace_back(0.f, 0.f, 1.f);
+  query.undistorted.emplace_back(0.0, 0.0);
+  query.descriptors = descriptor(200, 200, 5);
+  RetrievalOptions options;
+  options.max_distance = 1e6f;
+  for (const bool root : {true, false}) {
+    options.root_sift = root;
+    const std::vector<PointMatch> found = MapDescriptorIndex(map, options).retrieve(query);
+    ASSERT_EQ(found.size(), 1u) << root;
+    EXPECT_EQ(found[0].point, root ? 1 : 0) << root;
+  }
+}
+
 TEST(MapDescriptorIndex, IndexesOnlyTheChosenPoints) {
   const DescriptorWorld w = make_world(400, 6.0, 2);
   const MapDescriptorIndex index(w.map, RetrievalOptions{}, [](int p) { return p % 4 == 0; });
