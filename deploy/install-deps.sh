@@ -5,7 +5,7 @@ set -euo pipefail
 
 packages=(
   build-essential cmake ninja-build ccache pkg-config git
-  libopencv-dev libeigen3-dev libceres-dev libflann-dev
+  libopencv-dev libeigen3-dev libceres-dev
   libboost-dev libboost-system-dev libboost-filesystem-dev
   libsqlite3-dev libssl-dev libyaml-dev libvtk9-dev
   nlohmann-json3-dev libcli11-dev libarchive-dev zlib1g-dev

@@ -3,9 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <cstdint>
 #include <map>
 
-#include <flann/flann.hpp>
+#include <opencv2/flann.hpp>
 
 #include "engine/core/error.h"
 
@@ -38,49 +39,45 @@ void index_row(const float* in, bool root_sift, float* out) {
 
 }  // namespace
 
+// OpenCV's copy of FLANN, not Debian's libflann: libflann 1.9 shuffles the points of
+// every randomised tree with std::random_device, so its trees, and with them the
+// approximate neighbours, differ from run to run whatever seed_random says; OpenCV's
+// draws from cv::theRNG(), which is seeded here for each build.
 struct MapDescriptorIndex::Impl {
   RetrievalOptions options;
-  // FLANN keeps pointers to the rows, so every block of rows lives as long as the index.
-  std::vector<std::unique_ptr<float[]>> blocks;
-  std::vector<int> point_of_row;                    // by FLANN row id (ids run in order of adding)
-  std::vector<std::vector<std::size_t>> rows_of_point;
-  std::size_t active_rows = 0;
-  std::unique_ptr<flann::Index<flann::L2<float>>> index;
+  cv::Mat rows;                                   // CV_32F, one descriptor per row, in index space
+  std::vector<int> point_of_row;
+  std::vector<std::vector<int>> rows_of_point;
+  std::unique_ptr<cv::flann::Index> index;  // refers to `rows`: reset before they change
 
-  void add(const SkinMap& map, const std::vector<int>& points) {
-    std::size_t rows = 0;
-    for (int p : points) rows += static_cast<std::size_t>(map.point(p).descriptors.rows);
-    if (rows == 0) return;
-    auto block = std::make_unique<float[]>(rows * 128);
-    float* out = block.get();
-    if (rows_of_point.size() < static_cast<std::size_t>(map.point_count())) {
-      rows_of_point.resize(static_cast<std::size_t>(map.point_count()));
-    }
+  void build() {
+    index.reset();
+    if (rows.empty()) return;
+    cv::RNG& rng = cv::theRNG();
+    const std::uint64_t saved = rng.state;
+    rng.state = 0x5EED;
+    index = std::make_unique<cv::flann::Index>(rows, cv::flann::KDTreeIndexParams(options.trees), cvflann::FLANN_DIST_L2);
+    rng.state = saved;
+  }
+
+  // Rows for exactly `points`, in their order, then a fresh index over them.
+  void hold(const SkinMap& map, const std::vector<int>& points) {
+    index.reset();
+    std::size_t count = 0;
+    for (int p : points) count += static_cast<std::size_t>(map.point(p).descriptors.rows);
+    rows.create(static_cast<int>(count), 128, CV_32F);
+    point_of_row.clear();
+    rows_of_point.assign(static_cast<std::size_t>(map.point_count()), {});
+    int r = 0;
     for (int p : points) {
       const cv::Mat& d = map.point(p).descriptors;
-      for (int r = 0; r < d.rows; ++r) {
-        index_row(d.ptr<float>(r), options.root_sift, out);
-        out += 128;
-        rows_of_point[static_cast<std::size_t>(p)].push_back(point_of_row.size());
+      for (int k = 0; k < d.rows; ++k, ++r) {
+        index_row(d.ptr<float>(k), options.root_sift, rows.ptr<float>(r));
+        rows_of_point[static_cast<std::size_t>(p)].push_back(r);
         point_of_row.push_back(p);
       }
     }
-    const flann::Matrix<float> matrix(block.get(), rows, 128);
-    flann::seed_random(1);  // FLANN's trees are randomised: fix them so results repeat
-    if (!index) {
-      index = std::make_unique<flann::Index<flann::L2<float>>>(matrix, flann::KDTreeIndexParams(options.trees));
-      index->buildIndex();
-    } else {
-      index->addPoints(matrix, 2.0f);
-    }
-    blocks.push_back(std::move(block));
-    active_rows += rows;
-  }
-
-  void remove(int p) {
-    for (std::size_t row : rows_of_point[static_cast<std::size_t>(p)]) index->removePoint(row);
-    active_rows -= rows_of_point[static_cast<std::size_t>(p)].size();
-    rows_of_point[static_cast<std::size_t>(p)].clear();
+    build();
   }
 };
 
@@ -109,46 +106,45 @@ MapDescriptorIndex::MapDescriptorIndex(const SkinMap& map, const RetrievalOption
     const MapPoint& point = map.point(p);
     if (point.valid && (!include || include(p))) points.push_back(p);
   }
-  impl_->add(map, points);
+  impl_->hold(map, points);
 }
 
 MapDescriptorIndex::~MapDescriptorIndex() = default;
 
 void MapDescriptorIndex::update(const SkinMap& map, const std::vector<char>& wanted) {
-  impl_->rows_of_point.resize(std::max(impl_->rows_of_point.size(), static_cast<std::size_t>(map.point_count())));
-  std::vector<int> added;
+  std::vector<int> points;
+  bool changed = false;
   for (int p = 0; p < map.point_count(); ++p) {
     const bool want = map.point(p).valid && static_cast<std::size_t>(p) < wanted.size() && wanted[static_cast<std::size_t>(p)];
-    const bool held = !impl_->rows_of_point[static_cast<std::size_t>(p)].empty();
-    if (want && !held) added.push_back(p);
-    if (!want && held) impl_->remove(p);
+    if (want) points.push_back(p);
+    const bool held = static_cast<std::size_t>(p) < impl_->rows_of_point.size() &&
+                      !impl_->rows_of_point[static_cast<std::size_t>(p)].empty();
+    changed = changed || want != held;
   }
-  impl_->add(map, added);
+  // Rebuilt whole (the trees of a few thousand rows take milliseconds), so it holds
+  // the same trees as a fresh index over the same points, and their newest descriptors.
+  if (changed) impl_->hold(map, points);
 }
 
-std::size_t MapDescriptorIndex::descriptor_count() const { return impl_->active_rows; }
+std::size_t MapDescriptorIndex::descriptor_count() const { return static_cast<std::size_t>(impl_->rows.rows); }
 
 std::vector<PointMatch> MapDescriptorIndex::retrieve(const FrameFeatures& features) const {
   std::vector<PointMatch> accepted;
-  if (!impl_->index || impl_->active_rows == 0 || features.size() == 0) return accepted;
+  if (!impl_->index || impl_->rows.empty() || features.size() == 0) return accepted;
   const RetrievalOptions& o = impl_->options;
   const int rows = static_cast<int>(features.size());
-  const int k = std::min<int>(o.neighbours, static_cast<int>(impl_->active_rows));
+  const int k = std::min<int>(o.neighbours, impl_->rows.rows);
   cv::Mat queries(rows, 128, CV_32F);
   for (int q = 0; q < rows; ++q) index_row(features.descriptors.ptr<float>(q), o.root_sift, queries.ptr<float>(q));
-  flann::Matrix<float> query(queries.ptr<float>(), static_cast<std::size_t>(rows), 128);
-  std::vector<int> indices(static_cast<std::size_t>(rows * k));
-  std::vector<float> squared(static_cast<std::size_t>(rows * k));
-  flann::Matrix<int> index_matrix(indices.data(), static_cast<std::size_t>(rows), static_cast<std::size_t>(k));
-  flann::Matrix<float> distance_matrix(squared.data(), static_cast<std::size_t>(rows), static_cast<std::size_t>(k));
-  flann::SearchParams params(o.checks);
-  params.cores = 1;  // deterministic order; callers parallelise over frames
-  impl_->index->knnSearch(query, index_matrix, distance_matrix, static_cast<std::size_t>(k), params);
+  cv::Mat index_matrix(rows, k, CV_32S), distance_matrix(rows, k, CV_32F);
+  impl_->index->knnSearch(queries, index_matrix, distance_matrix, k, cv::flann::SearchParams(o.checks));
+  const int* indices = index_matrix.ptr<int>();
+  const float* squared = distance_matrix.ptr<float>();
 
   std::map<int, PointMatch> best_of_point;
   for (int q = 0; q < rows; ++q) {
-    const int* idx = &indices[static_cast<std::size_t>(q * k)];
-    const float* d2 = &squared[static_cast<std::size_t>(q * k)];
+    const int* idx = indices + static_cast<std::size_t>(q) * static_cast<std::size_t>(k);
+    const float* d2 = squared + static_cast<std::size_t>(q) * static_cast<std::size_t>(k);
     if (idx[0] < 0) continue;
     const int best_point = impl_->point_of_row[static_cast<std::size_t>(idx[0])];
     const float d1 = std::sqrt(d2[0]);

@@ -1,6 +1,7 @@
 // Approximate nearest-neighbour search over every descriptor of the skin map (FLANN
-// randomised k-d trees), for matching a frame with no pose prior: relocalization after
-// tracking loss, loop closure, and a later visit (thesis 2.4).
+// randomised k-d trees, seeded: the same map and frame give the same matches on every
+// run), for matching a frame with no pose prior: relocalization after tracking loss,
+// loop closure, and a later visit (thesis 2.4).
 #pragma once
 
 #include <functional>
@@ -54,10 +55,8 @@ class MapDescriptorIndex {
   MapDescriptorIndex(const MapDescriptorIndex&) = delete;
   MapDescriptorIndex& operator=(const MapDescriptorIndex&) = delete;
 
-  // Makes the index hold exactly the valid points with `wanted[p]` set: rows are added
-  // for newly wanted points and removed for the others, so a set that changes a little
-  // at a time costs little (the trees are rebuilt only when the rows have doubled).
-  // Deterministic for the same sequence of maps.
+  // Makes the index hold exactly the valid points with `wanted[p]` set, rebuilding it
+  // when that set has changed; it then finds what a fresh index over the set finds.
   void update(const SkinMap& map, const std::vector<char>& wanted);
 
   std::size_t descriptor_count() const;

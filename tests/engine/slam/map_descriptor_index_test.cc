@@ -121,6 +121,26 @@ TEST(MapDescriptorIndex, RootSiftRanksByTheHellingerDistance) {
   }
 }
 
+// The trees are randomised but seeded: with a search too short to be exact, what is
+// found depends on the trees, and two indices over the same map must still agree
+// (Debian's libflann 1.9 drew its trees from std::random_device, so reruns differed).
+TEST(MapDescriptorIndex, TwoIndicesOverTheSameMapRetrieveTheSame) {
+  const DescriptorWorld w = make_world(3000, 14.0, 5);
+  RetrievalOptions options;
+  options.checks = 8;
+  const std::vector<PointMatch> a = MapDescriptorIndex(w.map, options).retrieve(w.query);
+  const std::vector<PointMatch> b = MapDescriptorIndex(w.map, options).retrieve(w.query);
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].keypoint, b[i].keypoint);
+    EXPECT_EQ(a[i].point, b[i].point);
+    EXPECT_EQ(a[i].distance, b[i].distance);
+  }
+  // Short enough that the trees matter: an exact search finds more.
+  options.checks = 1024;
+  EXPECT_GT(MapDescriptorIndex(w.map, options).retrieve(w.query).size(), a.size() + 10);
+}
+
 TEST(MapDescriptorIndex, IndexesOnlyTheChosenPoints) {
   const DescriptorWorld w = make_world(400, 6.0, 2);
   const MapDescriptorIndex index(w.map, RetrievalOptions{}, [](int p) { return p % 4 == 0; });
@@ -147,7 +167,8 @@ TEST(MapDescriptorIndex, AGrowingIndexFindsWhatAFreshIndexOverTheSameSetFinds) {
     same += std::count_if(b.begin(), b.end(), [&](const PointMatch& n) { return n.keypoint == m.keypoint && n.point == m.point; });
   }
   EXPECT_GT(b.size(), 800u);
-  EXPECT_GT(static_cast<double>(same), 0.97 * static_cast<double>(b.size()));
+  EXPECT_EQ(same, b.size());
+  EXPECT_EQ(a.size(), b.size());
   EXPECT_GT(precision(a, w.truth), 0.98);
 }
 
