@@ -68,6 +68,34 @@ TEST(SkinmapCli, ReconstructSlamWritesTheSkinMapAndRelocalizeUsesIt) {
   EXPECT_GT(result["mean_precision"].get<double>(), 0.8);
 }
 
+std::string file_text(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+// The search's trees are seeded, so a second run writes the same poses to the byte; the
+// thesis' plain SIFT search is still there, and a bad value is a usage error.
+TEST(SkinmapCli, RelocalizeRepeatsToTheByteAndOffersThePlainSiftSearch) {
+  SKINMAP_REQUIRE_SHARED_DATA(session, "sessions/plane-natural-linear");
+  testing::TempDir dir;
+  ASSERT_EQ(testing::run_skinmap({"reconstruct", session.string(), "--out", (dir / "map").string()}).exit_code, 0);
+  auto relocalize = [&](const std::string& out, std::vector<std::string> extra) {
+    std::vector<std::string> args = {"relocalize", "--map", (dir / "map").string(), "--session", session.string(),
+                                     "--out", (dir / out).string()};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return testing::run_skinmap(args);
+  };
+  ASSERT_EQ(relocalize("a", {}).exit_code, 0);
+  ASSERT_EQ(relocalize("b", {"--threads", "1"}).exit_code, 0);
+  EXPECT_EQ(file_text(dir / "a/poses.json"), file_text(dir / "b/poses.json"));
+  const auto plain = relocalize("plain", {"--descriptors", "sift", "--checks", "128"});
+  ASSERT_EQ(plain.exit_code, 0) << plain.err;
+  EXPECT_EQ(read_poses_file(dir / "plain/poses.json").frames.size(), 40u);
+  const auto bad = relocalize("bad", {"--descriptors", "orb"});
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("--descriptors"), std::string::npos) << bad.err;
+}
+
 TEST(SkinmapCli, RelocalizeExplainsAMissingMap) {
   SKINMAP_REQUIRE_SHARED_DATA(session, "sessions/plane-natural-linear");
   testing::TempDir dir;
