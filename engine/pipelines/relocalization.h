@@ -17,8 +17,8 @@ namespace skinmap {
 
 // A later visit is localised offline, frame by frame, so its retrieval can afford 4x
 // the kd-tree leaves of skin SLAM's loop detection: nearer to the exact neighbours, it
-// refuses more wrong ones (bench_slam, plane sweep relocalized in its own map: precision
-// 0.888 -> 0.907 at the same recall).
+// refuses more wrong ones (bench_slam at 8fab885, plane sweep relocalized in its own
+// map: precision 0.888 -> 0.907 at the same recall).
 inline RetrievalOptions relocalization_retrieval_defaults() {
   RetrievalOptions r;
   r.checks = 512;

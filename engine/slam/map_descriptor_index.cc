@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <cstdint>
+#include <limits>
 #include <map>
 
 #include <opencv2/flann.hpp>
@@ -50,16 +50,6 @@ struct MapDescriptorIndex::Impl {
   std::vector<std::vector<int>> rows_of_point;
   std::unique_ptr<cv::flann::Index> index;  // refers to `rows`: reset before they change
 
-  void build() {
-    index.reset();
-    if (rows.empty()) return;
-    cv::RNG& rng = cv::theRNG();
-    const std::uint64_t saved = rng.state;
-    rng.state = 0x5EED;
-    index = std::make_unique<cv::flann::Index>(rows, cv::flann::KDTreeIndexParams(options.trees), cvflann::FLANN_DIST_L2);
-    rng.state = saved;
-  }
-
   // Rows for exactly `points`, in their order, then a fresh index over them.
   void hold(const SkinMap& map, const std::vector<int>& points) {
     index.reset();
@@ -77,7 +67,12 @@ struct MapDescriptorIndex::Impl {
         point_of_row.push_back(p);
       }
     }
-    build();
+    if (rows.empty()) return;
+    cv::RNG& rng = cv::theRNG();
+    const std::uint64_t saved = rng.state;
+    rng.state = 0x5EED;
+    index = std::make_unique<cv::flann::Index>(rows, cv::flann::KDTreeIndexParams(options.trees), cvflann::FLANN_DIST_L2);
+    rng.state = saved;
   }
 };
 
