@@ -9,9 +9,14 @@
 // are reported too. The sensitivity rows set one intrinsic at a time to calibrate
 // camera's value (fx, fy fitted apart) with the others true: the single-wall solution
 // follows fy/fx, not the common focal length, hence square pixels held by default.
+// The error-budget rows swap one measurement for the truth (board poses, floor lines),
+// which shows where the error comes from. Boards of 0.5 mm squares (the
+// spec's example) are the same-run comparison for the simulator's default boards. The
+// independent sample session's single-wall recording (../shared), when present, is
+// calibrated against its ground truth.
 //
 // Usage: bench_us_calibration [--seeds N] [--subsets K] [--floor-sigma-mm S] [--tilt DEG] [--sensitivity 0|1]
-//                             [--results DIR]
+//                             [--budget 0|1] [--square-mm MM] [--sample-session DIR] [--results DIR]
 #include <unistd.h>
 
 #include <algorithm>
@@ -20,14 +25,17 @@
 #include <cstdio>
 #include <cstring>
 #include <functional>
+#include <fstream>
 #include <map>
 #include <random>
+#include <tuple>
 
 #include <opencv2/imgcodecs.hpp>
 
 #include "bench/harness/bench_report.h"
 #include "engine/calibration/board_pose.h"
 #include "engine/calibration/single_wall_measurement.h"
+#include "engine/core/format.h"
 #include "engine/geometry/rotation.h"
 #include "engine/simulation/simulator.h"
 
@@ -55,6 +63,63 @@ double line_error_px(const WallLine& line, const Rigid3& pattern_from_image, dou
   return line.points.empty() ? 0.0 : sum / static_cast<double>(line.points.size());
 }
 
+// The independent sample session's single-wall recording (the intrinsics of its
+// session.json, those it was rendered with) calibrated against its ground truth. Skipped, and said so, when ../shared is absent.
+void sample_session_rows(const fs::path& session, const UltrasoundCalibrationOptions& calibration_options,
+                         bench::BenchReport& report) {
+  const fs::path truth_file = session / "ground_truth.json";
+  if (!fs::exists(truth_file)) {
+    std::printf("sample session %s not found: its rows are skipped\n", session.string().c_str());
+    return;
+  }
+  std::ifstream in(truth_file);
+  const nlohmann::json truth = nlohmann::json::parse(in)["calibration"];
+  std::ifstream setup_in(session / "calibration/single-wall.json");
+  const nlohmann::json setup = nlohmann::json::parse(setup_in);
+  std::ifstream session_in(session / "session.json");
+  const nlohmann::json camera_block = nlohmann::json::parse(session_in)["camera"];
+  const CameraModel camera = CameraModel::from_k(camera_block["K"].get<std::vector<double>>(),
+                                                 camera_block["distortion"].get<std::vector<double>>(),
+                                                 camera_block["width"].get<int>(), camera_block["height"].get<int>());
+  CheckerboardSpec board;
+  board.inner_cols = setup["checkerboard"]["inner_corners"][0].get<int>();
+  board.inner_rows = setup["checkerboard"]["inner_corners"][1].get<int>();
+  board.square_mm = setup["checkerboard"]["square_mm"].get<double>();
+  const double depth = setup["wall_depth_mm"].get<double>();
+  const Rigid3 true_image = Rigid3::from_row_major16(truth["T_camera_image"].get<std::vector<double>>());
+  const std::size_t views = truth["single_wall_T_pattern_camera"].size();
+  const WallLineOptions line_options;
+  std::vector<SingleWallView> measured;
+  double signed_row_error = 0.0;
+  int points = 0;
+  for (std::size_t i = 0; i < views; ++i) {
+    const std::string name = name6(static_cast<int>(i));
+    const SingleWallMeasurement m = measure_single_wall_view(
+        name, cv::imread((session / "calibration/single-wall/camera" / name).string(), cv::IMREAD_GRAYSCALE),
+        cv::imread((session / "calibration/single-wall/ultrasound" / name).string(), cv::IMREAD_GRAYSCALE),
+        camera, board, line_options);
+    if (!m.usable) continue;
+    const Rigid3 pattern_from_image =
+        Rigid3::from_row_major16(truth["single_wall_T_pattern_camera"][i].get<std::vector<double>>()) * true_image;
+    const double cos_beam = pattern_from_image.rotation_matrix()(2, 1);
+    for (const Eigen::Vector2d& p : m.line.points) {
+      signed_row_error += p.y() - (depth - (pattern_from_image * Eigen::Vector3d(p.x() * 0.1, 0, 0)).z()) / cos_beam / 0.1;
+      ++points;
+    }
+    measured.push_back(m.view);
+  }
+  const UltrasoundCalibration c = calibrate_single_wall(measured, Eigen::Vector2d(0.1, 0.1), depth, calibration_options,
+                                                        &camera, &board);
+  const std::string label = "sample session, " + std::to_string(measured.size()) + " views, true intrinsics";
+  const double deg = rotation_distance_deg(c.camera_from_image, true_image), mm = translation_distance(c.camera_from_image, true_image);
+  std::printf("%s: %.3f deg %.3f mm; floor rows %+.3f px from the truth on average\n", label.c_str(), deg, mm,
+              points ? signed_row_error / points : 0.0);
+  report.add({label + ": rotation error", deg, "deg", "", "against the session's ground truth"});
+  report.add({label + ": translation error", mm, "mm", "", ""});
+  report.add({label + ": mean signed floor row error", points ? signed_row_error / points : 0.0, "px", "",
+              "positive: read deeper than the true floor"});
+}
+
 struct Samples {
   std::vector<double> deg, mm, plane_deg, plane_mm, sd_deg, sd_mm, seconds;
   int warned = 0;
@@ -70,9 +135,14 @@ double maximum(const std::vector<double>& v) { return v.empty() ? 0.0 : *std::ma
 }  // namespace
 
 int main(int argc, char** argv) {
-  int seeds = 5, subsets = 4;
-  bool sensitivity_on = true;
+  int seeds = 8, subsets = 4;
+  bool sensitivity_on = true, budget_on = true;
   std::vector<double> tilts = {30.0, 20.0};
+  // Both boards' squares (intrinsics recording and tank stand): the simulator's default,
+  // and 0.5 mm (the spec's example and the sample sessions') as the same-run comparison.
+  const double default_square_mm = sim::CalibrationOptions{}.wall_square_mm;
+  std::vector<double> square_sizes = {default_square_mm, 0.5};
+  fs::path sample_session = fs::path(SKINMAP_SOURCE_DIR) / ".." / "shared" / "data" / "sessions" / "plane-natural-linear";
   UltrasoundCalibrationOptions calibration_options;
   fs::path results = bench::default_results_dir();
   for (int i = 1; i + 1 < argc; i += 2) {
@@ -81,6 +151,9 @@ int main(int argc, char** argv) {
     else if (std::strcmp(argv[i], "--results") == 0) results = argv[i + 1];
     else if (std::strcmp(argv[i], "--tilt") == 0) tilts = {std::atof(argv[i + 1])};
     else if (std::strcmp(argv[i], "--sensitivity") == 0) sensitivity_on = std::atoi(argv[i + 1]) != 0;
+    else if (std::strcmp(argv[i], "--square-mm") == 0) square_sizes = {std::atof(argv[i + 1])};
+    else if (std::strcmp(argv[i], "--sample-session") == 0) sample_session = argv[i + 1];
+    else if (std::strcmp(argv[i], "--budget") == 0) budget_on = std::atoi(argv[i + 1]) != 0;
     else if (std::strcmp(argv[i], "--floor-sigma-mm") == 0) calibration_options.floor_sigma_mm = std::atof(argv[i + 1]);
   }
   bench::BenchReport report(
@@ -88,21 +161,35 @@ int main(int argc, char** argv) {
       "Single-wall ultrasound calibration (thesis 4.2.2) on simulated recordings (speckle, reverberation, shadowed "
       "floor segments): T_camera_image rotation/translation error against the true transform, median and max over "
       "recordings (seeds) and random view subsets. Baseline: the six-unknown plane fit with board poses held fixed "
-      "(thesis formulation), same views; ours: plus the joint refinement of board poses.");
+      "(thesis formulation), same views; ours: plus the joint refinement of board poses. Error budget: one "
+      "measurement swapped for the truth. Rows naming boards of 0.5 mm squares: both boards (intrinsics and tank stand) at the "
+      "spec example's size, against the simulator's default boards. Sample session rows: the independent "
+      "sample session's own recording against its ground truth.");
+  report.set_parameter("board_square_mm_default", default_square_mm);
   report.set_parameter("seeds", seeds);
   report.set_parameter("subsets_per_seed", subsets);
   report.set_parameter("floor_sigma_mm", calibration_options.floor_sigma_mm);
   const CameraModel true_camera = sim::simulated_camera();
   const Rigid3 true_image = sim::simulated_camera_from_image(sim::UltrasoundLook{});
   const Eigen::Vector2d spacing(0.1, 0.1);
-  const CheckerboardSpec board;
   const int views = sim::CalibrationOptions{}.single_wall_views;
   const std::vector<int> counts = {views, 20, 10, 6};
 
-  for (const double tilt : tilts) {
+  sample_session_rows(sample_session, calibration_options, report);
+  std::vector<std::pair<double, double>> configurations;  // tilt, squares of both boards
+  for (const double square_mm : square_sizes) {
+    for (const double tilt : tilts) {
+      if (square_mm == default_square_mm || tilt == tilts.front()) configurations.emplace_back(tilt, square_mm);
+    }
+  }
+  for (const auto& [tilt, square_mm] : configurations) {
+    CheckerboardSpec board;  // the intrinsics recording's and the stand's
+    board.square_mm = square_mm;
+    const CheckerboardSpec& stand = board;
     std::map<std::string, Samples> samples;
     // Sensitivity: the true intrinsics with one of them set to calibrate camera's value.
     std::map<std::string, Samples> sensitivity;
+    std::map<std::string, Samples> budget;  // 40 views, true intrinsics, one measurement swapped for the truth
     double line_err = 0.0, board_deg = 0.0, board_mm = 0.0, measure_s = 0.0;
     // |error| of calibrate camera's fx fy cx cy k1 k2 against the simulator's, its
     // reported fx sd, all averaged over recordings.
@@ -114,6 +201,7 @@ int main(int argc, char** argv) {
       const fs::path work = ::mkdtemp(pattern);
       sim::CalibrationOptions co;
       co.wall_max_tilt_deg = tilt;
+      co.square_mm = co.wall_square_mm = square_mm;
       const nlohmann::json gt = sim::write_calibration_recordings(work, true_camera, true_image, co, static_cast<unsigned>(seed));
       const fs::path folder = work / "calibration";
       std::vector<cv::Mat> boards;
@@ -138,11 +226,12 @@ int main(int argc, char** argv) {
       for (const bool true_intrinsics : {true, false}) {
         const CameraModel& camera = true_intrinsics ? true_camera : calibrated;
         std::vector<SingleWallView> measured;
+        std::vector<Rigid3> real_poses;  // the simulator's pattern_from_camera of each usable view
         for (int i = 0; i < views; ++i) {
           const double start = now_s();
           const SingleWallMeasurement m = measure_single_wall_view(
               name6(i), cv::imread((folder / "single-wall/camera" / name6(i)).string(), cv::IMREAD_GRAYSCALE),
-              cv::imread((folder / "single-wall/ultrasound" / name6(i)).string(), cv::IMREAD_GRAYSCALE), camera, board, {});
+              cv::imread((folder / "single-wall/ultrasound" / name6(i)).string(), cv::IMREAD_GRAYSCALE), camera, stand, {});
           if (true_intrinsics) {
             measure_s += now_s() - start;
             ++measured_views;
@@ -154,7 +243,48 @@ int main(int argc, char** argv) {
               board_mm += translation_distance(m.view.pattern_from_camera, real);
             }
           }
-          if (m.usable) measured.push_back(m.view);
+          if (m.usable) {
+            measured.push_back(m.view);
+            real_poses.push_back(Rigid3::from_row_major16(
+                gt["single_wall_T_pattern_camera"][static_cast<std::size_t>(i)].get<std::vector<double>>()));
+          }
+        }
+        if (true_intrinsics && budget_on) {
+          // Error budget: which measurement's noise the 40-view error comes from. Each
+          // variant swaps one measurement for the simulator's truth.
+          const auto true_lines = [&](std::vector<SingleWallView> v) {
+            for (std::size_t k = 0; k < v.size(); ++k) {
+              const Rigid3 pattern_from_image = real_poses[k] * true_image;
+              const double cos_beam = std::max(0.3, pattern_from_image.rotation_matrix()(2, 1));
+              for (Eigen::Vector2d& p : v[k].line_px) {
+                p.y() = (co.wall_depth_mm - (pattern_from_image * Eigen::Vector3d(p.x() * 0.1, 0, 0)).z()) / cos_beam / 0.1;
+              }
+            }
+            return v;
+          };
+          const auto true_poses = [&](std::vector<SingleWallView> v) {
+            for (std::size_t k = 0; k < v.size(); ++k) v[k].pattern_from_camera = real_poses[k];
+            return v;
+          };
+          UltrasoundCalibrationOptions plane_only = calibration_options;
+          plane_only.joint = false;
+          const std::vector<std::tuple<std::string, std::vector<SingleWallView>, bool>> variants = {
+              {"measured, plane fit", measured, false},
+              {"true board poses, plane fit", true_poses(measured), false},
+              {"true floor lines, plane fit", true_lines(measured), false},
+              {"true floor lines, joint", true_lines(measured), true},
+              {"both true, plane fit", true_lines(true_poses(measured)), false}};
+          for (const auto& [name, v, joint] : variants) {
+            const UltrasoundCalibration c =
+                calibrate_single_wall(v, spacing, co.wall_depth_mm, joint ? calibration_options : plane_only, &camera, &stand);
+            const Eigen::AngleAxisd e(c.camera_from_image.rotation * true_image.rotation.inverse());
+            const Eigen::Vector3d axis_deg = e.angle() * e.axis() * 180.0 / M_PI;
+            std::printf("  budget seed %d %-28s %.3f deg (camera x y z %+.3f %+.3f %+.3f) %.3f mm\n", seed, name.c_str(),
+                        rotation_distance_deg(c.camera_from_image, true_image), axis_deg.x(), axis_deg.y(), axis_deg.z(),
+                        translation_distance(c.camera_from_image, true_image));
+            budget[name].deg.push_back(rotation_distance_deg(c.camera_from_image, true_image));
+            budget[name].mm.push_back(translation_distance(c.camera_from_image, true_image));
+          }
         }
         if (true_intrinsics && sensitivity_on) {
           // The true intrinsics with some set to those of calibrate camera with fx, fy
@@ -185,12 +315,12 @@ int main(int argc, char** argv) {
                                                               true_camera.height());
             std::vector<SingleWallView> reposed = measured;
             for (SingleWallView& v : reposed) {
-              if (const auto pose = board_pose_from_corners(v.corners_px, perturbed, board)) {
+              if (const auto pose = board_pose_from_corners(v.corners_px, perturbed, stand)) {
                 v.pattern_from_camera = pose->camera_from_board.inverse();
               }
             }
             const UltrasoundCalibration c =
-                calibrate_single_wall(reposed, spacing, co.wall_depth_mm, calibration_options, &perturbed, &board);
+                calibrate_single_wall(reposed, spacing, co.wall_depth_mm, calibration_options, &perturbed, &stand);
             Samples& out = sensitivity[name];
             out.deg.push_back(rotation_distance_deg(c.camera_from_image, true_image));
             out.mm.push_back(translation_distance(c.camera_from_image, true_image));
@@ -208,7 +338,7 @@ int main(int argc, char** argv) {
                                    std::to_string(n) + " views"];
             try {
               const double start = now_s();
-              const UltrasoundCalibration c = calibrate_single_wall(subset, spacing, co.wall_depth_mm, calibration_options, &camera, &board);
+              const UltrasoundCalibration c = calibrate_single_wall(subset, spacing, co.wall_depth_mm, calibration_options, &camera, &stand);
               out.seconds.push_back(now_s() - start);
               out.deg.push_back(rotation_distance_deg(c.camera_from_image, true_image));
               out.mm.push_back(translation_distance(c.camera_from_image, true_image));
@@ -235,12 +365,21 @@ int main(int argc, char** argv) {
       }
       fs::remove_all(work);
     }
-    const std::string prefix = "tilt " + std::to_string(static_cast<int>(tilt)) + " deg";
+    std::string prefix = "tilt " + std::to_string(static_cast<int>(tilt)) + " deg";
+    if (square_mm != default_square_mm) prefix += ", boards of " + format_number(square_mm) + " mm squares";
     for (const auto& [name, s] : sensitivity) {
       const std::string label = prefix + ", 40 views, sensitivity: true intrinsics but " + name + " as fitted with fx, fy free";
       std::printf("%s: rotation median %.3f max %.3f deg, translation median %.3f max %.3f mm\n", label.c_str(), median(s.deg),
                   maximum(s.deg), median(s.mm), maximum(s.mm));
       report.add({label + ": rotation error, median", median(s.deg), "deg", "", "views re-posed from their corners"});
+      report.add({label + ": translation error, median", median(s.mm), "mm", "", ""});
+    }
+    for (const auto& [name, s] : budget) {
+      const std::string label = prefix + ", 40 views, true intrinsics, error budget: " + name;
+      std::printf("%s: rotation median %.3f max %.3f deg, translation median %.3f max %.3f mm\n", label.c_str(), median(s.deg),
+                  maximum(s.deg), median(s.mm), maximum(s.mm));
+      report.add({label + ": rotation error, median", median(s.deg), "deg", "", "one measurement swapped for the truth"});
+      report.add({label + ": rotation error, max", maximum(s.deg), "deg", "", ""});
       report.add({label + ": translation error, median", median(s.mm), "mm", "", ""});
     }
     std::printf("%s: %d of %d views usable; floor line error %.3f px; board pose error %.3f deg %.3f mm; |fx error| %.2f px "

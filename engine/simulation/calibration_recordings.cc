@@ -29,6 +29,16 @@ nlohmann::json row16(const Rigid3& r) {
   return nlohmann::json(std::vector<double>(a.begin(), a.end()));
 }
 
+// A printed checkerboard: inner corners and square side.
+struct Board {
+  int inner_x = 0, inner_y = 0;
+  double square_mm = 0.0;
+  Eigen::Vector3d centre() const { return Eigen::Vector3d(inner_x * square_mm / 2, inner_y * square_mm / 2, 0); }
+  nlohmann::json to_json() const { return {{"inner_corners", {inner_x, inner_y}}, {"square_mm", square_mm}}; }
+};
+Board intrinsics_board(const CalibrationOptions& o) { return {o.inner_corners_x, o.inner_corners_y, o.square_mm}; }
+Board stand_board(const CalibrationOptions& o) { return {o.inner_corners_x, o.inner_corners_y, o.wall_square_mm}; }
+
 // The printed pattern with a white margin, as a texture in pattern coordinates, so the
 // renderer filters it like the skin (no jagged edges that would bias corner detection).
 // 64 texels per square, the margin a whole number of squares: every square edge stays
@@ -36,17 +46,17 @@ nlohmann::json row16(const Rigid3& r) {
 // the box-filtered, bilinearly read edge is centred where it is printed. With 0.01 mm
 // texels on 0.5 mm squares, edges fell inside coarse texels and corners moved by
 // ~0.1 px depending on where they lay on the board, a pattern no calibration averages out.
-MipTexture board_texture(const CalibrationOptions& o) {
+MipTexture board_texture(const Board& o) {
   const double texel = o.square_mm / 64, margin = o.square_mm * 2;
   const double u0 = -o.square_mm - margin, v0 = -o.square_mm - margin;
-  const double w = (o.inner_corners_x + 1) * o.square_mm + 2 * margin;
-  const double h = (o.inner_corners_y + 1) * o.square_mm + 2 * margin;
+  const double w = (o.inner_x + 1) * o.square_mm + 2 * margin;
+  const double h = (o.inner_y + 1) * o.square_mm + 2 * margin;
   cv::Mat img(static_cast<int>(std::lround(h / texel)), static_cast<int>(std::lround(w / texel)), CV_16U);
   for (int y = 0; y < img.rows; ++y) {
     for (int x = 0; x < img.cols; ++x) {
       const double u = u0 + (x + 0.5) * texel, v = v0 + (y + 0.5) * texel;
       const int a = static_cast<int>(std::floor(u / o.square_mm)), b = static_cast<int>(std::floor(v / o.square_mm));
-      const bool on_board = a >= -1 && a <= o.inner_corners_x - 1 && b >= -1 && b <= o.inner_corners_y - 1;
+      const bool on_board = a >= -1 && a <= o.inner_x - 1 && b >= -1 && b <= o.inner_y - 1;
       const bool black = on_board && ((a + b) % 2 + 2) % 2 == 0;
       img.at<std::uint16_t>(y, x) = black ? 2500 : 52000;
     }
@@ -100,9 +110,9 @@ cv::Mat render_pattern(const CameraModel& camera, const cv::Mat& rays, const Mip
   return out;
 }
 
-bool all_corners_visible(const CameraModel& camera, const Rigid3& camera_from_pattern, const CalibrationOptions& o) {
-  for (int j = -1; j <= o.inner_corners_y; ++j) {
-    for (int i = -1; i <= o.inner_corners_x; ++i) {
+bool all_corners_visible(const CameraModel& camera, const Rigid3& camera_from_pattern, const Board& o) {
+  for (int j = -1; j <= o.inner_y; ++j) {
+    for (int i = -1; i <= o.inner_x; ++i) {
       const auto px = camera.project(camera_from_pattern * Eigen::Vector3d(i * o.square_mm, j * o.square_mm, 0));
       if (!px || !camera.in_image(*px, 25.0)) return false;
     }
@@ -111,14 +121,14 @@ bool all_corners_visible(const CameraModel& camera, const Rigid3& camera_from_pa
 }
 
 Rigid3 random_view(std::mt19937& rng, double distance_lo, double distance_hi, double max_tilt_deg,
-                   double max_yaw_deg, const CalibrationOptions& o) {
+                   double max_yaw_deg, const Board& board) {
   std::uniform_real_distribution<double> uni(0.0, 1.0);
   const double yaw = (2 * uni(rng) - 1) * max_yaw_deg * kPi / 180;
   const double tilt = uni(rng) * max_tilt_deg * kPi / 180, tilt_dir = uni(rng) * 2 * kPi;
   const Eigen::Matrix3d R = (Eigen::AngleAxisd(tilt, Eigen::Vector3d(std::cos(tilt_dir), std::sin(tilt_dir), 0)) *
                              Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()))
                                 .toRotationMatrix();
-  const Eigen::Vector3d centre_pattern(o.inner_corners_x * o.square_mm / 2, o.inner_corners_y * o.square_mm / 2, 0);
+  const Eigen::Vector3d centre_pattern = board.centre();
   const double dist = distance_lo + (distance_hi - distance_lo) * uni(rng);
   const Eigen::Vector3d offset((2 * uni(rng) - 1) * 4.0, (2 * uni(rng) - 1) * 3.0, dist);
   // camera_from_pattern: the pattern centre lands at `offset` in the camera frame.
@@ -129,7 +139,7 @@ Rigid3 random_view(std::mt19937& rng, double distance_lo, double distance_hi, do
 // whole image, tilted 20-45 deg from facing the camera (from the line of sight, so that
 // views at the image edge are not foreshortened beyond detection), any in-plane
 // rotation. Views that cut the image edge are redrawn by the caller.
-Rigid3 field_covering_view(std::mt19937& rng, const CameraModel& camera, const CalibrationOptions& o) {
+Rigid3 field_covering_view(std::mt19937& rng, const CameraModel& camera, const Board& board) {
   std::uniform_real_distribution<double> uni(0.0, 1.0);
   const double yaw = (2 * uni(rng) - 1) * kPi;
   const double tilt = (20.0 + 25.0 * uni(rng)) * kPi / 180, tilt_dir = uni(rng) * 2 * kPi;
@@ -141,7 +151,7 @@ Rigid3 field_covering_view(std::mt19937& rng, const CameraModel& camera, const C
                              Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()))
                                 .toRotationMatrix();
   const double dist = 18.0 + 10.0 * uni(rng);
-  const Eigen::Vector3d centre_pattern(o.inner_corners_x * o.square_mm / 2, o.inner_corners_y * o.square_mm / 2, 0);
+  const Eigen::Vector3d centre_pattern = board.centre();
   return Rigid3::from_rotation_matrix(R, ray * (dist / ray.z()) - R * centre_pattern);
 }
 
@@ -213,6 +223,7 @@ std::string CalibrationOptions::check() const {
   if (single_wall_views < 3 || single_wall_views > 500) return "single_wall_views";
   if (inner_corners_x < 2 || inner_corners_y < 2 || inner_corners_x > 30 || inner_corners_y > 30) return "inner_corners";
   if (!(square_mm > 0.05 && square_mm < 10)) return "square_mm";
+  if (!(wall_square_mm > 0.05 && wall_square_mm < 10)) return "wall_square_mm";
   if (!(wall_depth_mm > 1 && wall_depth_mm < 40)) return "wall_depth_mm";
   if (!(wall_reverberation >= 0 && wall_reverberation <= 1)) return "wall_reverberation";
   if (!(wall_dropout_fraction >= 0 && wall_dropout_fraction <= 1)) return "wall_dropout_fraction";
@@ -235,10 +246,10 @@ nlohmann::json write_calibration_recordings(const std::filesystem::path& session
   fs::create_directories(root / "checkerboard");
   fs::create_directories(root / "single-wall" / "camera");
   fs::create_directories(root / "single-wall" / "ultrasound");
-  const nlohmann::json board = {{"inner_corners", {o.inner_corners_x, o.inner_corners_y}}, {"square_mm", o.square_mm}};
-  write_json_file(root / "checkerboard.json", board);
+  const Board board = intrinsics_board(o), stand = stand_board(o);
+  write_json_file(root / "checkerboard.json", board.to_json());
   write_json_file(root / "single-wall.json",
-                  {{"checkerboard", board},
+                  {{"checkerboard", stand.to_json()},
                    {"wall_depth_mm", o.wall_depth_mm},
                    {"wall_plane", "parallel to the pattern, wall_depth_mm below it (on the side away from the camera); "
                                   "pattern frame: corner (i, j) at (i*square_mm, j*square_mm, 0), +z away from the camera"}});
@@ -249,15 +260,15 @@ nlohmann::json write_calibration_recordings(const std::filesystem::path& session
       rays.at<cv::Vec3f>(y, x) = cv::Vec3f(static_cast<float>(d.x()), static_cast<float>(d.y()), static_cast<float>(d.z()));
     }
   }
-  const MipTexture tex = board_texture(o);
+  const MipTexture tex = board_texture(board);
   std::mt19937 rng(seed * 101u + 7u);
   nlohmann::json checker_poses = nlohmann::json::array();
   for (int i = 0; i < o.checkerboard_views; ++i) {
     Rigid3 camera_from_pattern;
     do {
-      camera_from_pattern = o.checkerboard_cover_field ? field_covering_view(rng, camera, o)
-                                                       : random_view(rng, 20.0, 28.0, 30.0, 180.0, o);
-    } while (!all_corners_visible(camera, camera_from_pattern, o));
+      camera_from_pattern = o.checkerboard_cover_field ? field_covering_view(rng, camera, board)
+                                                       : random_view(rng, 20.0, 28.0, 30.0, 180.0, board);
+    } while (!all_corners_visible(camera, camera_from_pattern, board));
     write_png(root / "checkerboard" / name6(i),
               render_pattern(camera, rays, tex, camera_from_pattern.inverse(), seed * 1000ull + static_cast<unsigned>(i)));
     checker_poses.push_back(row16(camera_from_pattern));
@@ -267,6 +278,7 @@ nlohmann::json write_calibration_recordings(const std::filesystem::path& session
   // The single-wall poses get their own generator, so that the checkerboard session's
   // options do not move them.
   rng.seed(seed * 149u + 3u);
+  const MipTexture stand_tex = board_texture(stand);
   nlohmann::json wall_poses = nlohmann::json::array();
   std::vector<int> dropout_views, ambiguous_views;
   std::mt19937 realism(seed * 131u + 11u);
@@ -275,8 +287,8 @@ nlohmann::json write_calibration_recordings(const std::filesystem::path& session
   for (int i = 0; i < o.single_wall_views; ++i) {
     Rigid3 camera_from_pattern, pattern_from_image;
     for (;;) {
-      camera_from_pattern = random_view(rng, o.wall_min_distance_mm, o.wall_max_distance_mm, o.wall_max_tilt_deg, 40.0, o);
-      if (!all_corners_visible(camera, camera_from_pattern, o)) continue;
+      camera_from_pattern = random_view(rng, o.wall_min_distance_mm, o.wall_max_distance_mm, o.wall_max_tilt_deg, 40.0, stand);
+      if (!all_corners_visible(camera, camera_from_pattern, stand)) continue;
       pattern_from_image = camera_from_pattern.inverse() * camera_from_image;
       // The floor must cross the whole image width well inside the depth range.
       bool ok = true;
@@ -290,7 +302,7 @@ nlohmann::json write_calibration_recordings(const std::filesystem::path& session
       if (ok) break;
     }
     write_png(root / "single-wall" / "camera" / name6(i),
-              render_pattern(camera, rays, tex, camera_from_pattern.inverse(), seed * 2000ull + static_cast<unsigned>(i)));
+              render_pattern(camera, rays, stand_tex, camera_from_pattern.inverse(), seed * 2000ull + static_cast<unsigned>(i)));
     // A separate generator, so that the poses do not depend on the realism options.
     WallView view;
     std::uniform_real_distribution<double> uni(0.0, 1.0);
@@ -310,6 +322,7 @@ nlohmann::json write_calibration_recordings(const std::filesystem::path& session
           {"single_wall_ambiguous_views", ambiguous_views},
           {"wall_depth_mm", o.wall_depth_mm},
           {"square_mm", o.square_mm},
+          {"wall_square_mm", o.wall_square_mm},
           {"T_camera_image", row16(camera_from_image)}};
 }
 

@@ -22,8 +22,16 @@ struct CalibrationOptions {
   // would (about 35% coverage; fx then wanders by ~1%).
   bool checkerboard_cover_field = true;
   int single_wall_views = 40;  // the thesis used about 40
+  // The boards SkinMap's calibration kit prints: 9 x 6 inner corners of 1 mm squares
+  // (10 x 7 mm, a third of the field of view, so that a board stays whole in view as
+  // the probe tilts), one for the intrinsics (`square_mm`) and one on the tank's stand
+  // (`wall_square_mm`). With 0.5 mm squares (the spec's example) each view's board pose
+  // was uncertain to ~0.1 deg about the axes in the board's plane, and those errors, not
+  // the floor lines, made 40-view calibrations miss 0.3 deg (bench_us_calibration's
+  // error budget); the intrinsics' fx error was 1.0 px against 0.2 px.
   int inner_corners_x = 9, inner_corners_y = 6;
-  double square_mm = 0.5;
+  double square_mm = 1.0;
+  double wall_square_mm = 1.0;
   double wall_depth_mm = 15.0;
   int ultrasound_width = 300, ultrasound_height = 400;
   double ultrasound_spacing_mm = 0.1;

@@ -68,8 +68,9 @@ TEST(SkinmapCli, CalibrateUltrasoundRecoversTheSimulatedProbeTransform) {
   const auto [deg, mm] = transform_error(probe["T_camera_image"], truth);
   std::printf("[ measure ] calibrate ultrasound: %.3f deg, %.3f mm from the truth; residual %.4f mm RMS, %.4f max\n", deg, mm,
               probe["residual_mm"].get<double>(), probe["residual_max_mm"].get<double>());
-  // Measured 0.224 deg and 0.205 mm with intrinsics from `calibrate camera` on the
-  // field-covering recording (0.52 deg, 0.34 mm when its fx was 613 for 617).
+  // Measured 0.057 deg and 0.081 mm with intrinsics from `calibrate camera` on the
+  // field-covering recording, both boards of 1 mm squares (0.224 deg, 0.205 mm with the
+  // 0.5 mm boards used before; 0.52 deg, 0.34 mm when its fx was 613 for 617).
   EXPECT_LT(deg, 1.0);
   EXPECT_LT(mm, 0.6);
   EXPECT_LT(probe["residual_mm"].get<double>(), 0.1);

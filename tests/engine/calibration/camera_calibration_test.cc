@@ -92,10 +92,12 @@ namespace {
 
 // Our own simulator's checkerboard recording (only the checkerboard views are used).
 CameraCalibration calibrate_simulated_recording(bool cover_field, DistortionTerm k3, unsigned seed,
-                                                const CameraModel& camera = sim::simulated_camera()) {
+                                                const CameraModel& camera = sim::simulated_camera(),
+                                                double square_mm = sim::CalibrationOptions{}.square_mm) {
   testing::TempDir dir;
   sim::CalibrationOptions recording;
   recording.checkerboard_cover_field = cover_field;
+  recording.square_mm = square_mm;
   recording.single_wall_views = 3;
   sim::write_calibration_recordings(dir.path(), camera, sim::simulated_camera_from_image(sim::UltrasoundLook{}), recording,
                                     seed);
@@ -109,7 +111,7 @@ CameraCalibration calibrate_simulated_recording(bool cover_field, DistortionTerm
   }
   CameraCalibrationOptions options;
   options.k3 = k3;
-  const CameraCalibration c = calibrate_camera(images, names, {9, 6, 0.5}, options, Progress::none());
+  const CameraCalibration c = calibrate_camera(images, names, {9, 6, square_mm}, options, Progress::none());
   std::printf("[ measure ] %s recording, seed %u: fx %.2f fy %.2f cx %.2f cy %.2f (sd %.2f %.2f %.2f %.2f) k1 %.4f k2 %.4f "
               "k3 %.4f rms %.3f coverage %.2f; %s\n",
               cover_field ? "field-covering" : "central", seed, c.K[0], c.K[4], c.K[2], c.K[5], c.K_sd[0], c.K_sd[1],
@@ -159,16 +161,18 @@ TEST(CameraCalibration, HoldsSquarePixelsUnlessTheDataShowOtherwise) {
   EXPECT_NEAR(c.K[4] / c.K[0], 623.17 / 617.0, 0.001);
 }
 
-// A hurried recording near the image centre: warned about, and k3, which ~35% coverage
-// cannot separate from the focal length, held at 0 with the reason in the output.
+// A hurried recording of a small board (0.5 mm squares) near the image centre: warned
+// about, and k3, which ~35% coverage cannot separate from the focal length, held at 0
+// with the reason in the output.
 TEST(CameraCalibration, ACentralRecordingIsWarnedAboutAndHoldsK3AtZero) {
-  const CameraCalibration c = calibrate_simulated_recording(false, DistortionTerm::kAuto, 1);
+  const CameraModel camera = sim::simulated_camera();
+  const CameraCalibration c = calibrate_simulated_recording(false, DistortionTerm::kAuto, 1, camera, 0.5);
   EXPECT_TRUE(warns_about_coverage(c));
   EXPECT_EQ(c.distortion[4], 0.0);
   EXPECT_NE(c.distortion_model.find("k3 held at 0: the views cover"), std::string::npos) << c.distortion_model;
   EXPECT_NEAR(c.K[0], 617.0, 0.01 * 617.0);
   // Fitting k3 anyway on the same views: the distortion terms' uncertainty explodes.
-  const CameraCalibration forced = calibrate_simulated_recording(false, DistortionTerm::kFit, 1);
+  const CameraCalibration forced = calibrate_simulated_recording(false, DistortionTerm::kFit, 1, camera, 0.5);
   EXPECT_NE(forced.distortion[4], 0.0);
   EXPECT_GT(forced.distortion_sd[0], 2.0 * c.distortion_sd[0]);
   EXPECT_EQ(forced.distortion_model.find("held"), std::string::npos) << forced.distortion_model;
