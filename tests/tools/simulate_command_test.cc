@@ -53,6 +53,24 @@ TEST(SkinmapSimulate, BadOptionsAreUsageErrors) {
   EXPECT_NE(threads.err.find("threads"), std::string::npos) << threads.err;
 }
 
+// The calibration kit's board size reaches both recordings' JSON; an impossible one is
+// named.
+TEST(SkinmapSimulate, BoardSquareSizeIsWrittenForBothCalibrationBoards) {
+  testing::TempDir dir;
+  const auto r = run_skinmap({"simulate", "--out", (dir / "s").string(), "--frames", "2", "--length-mm", "5", "--calibration",
+                              "--board-square-mm", "0.75"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto intrinsics = nlohmann::json::parse(testing::read_text_file(dir / "s/calibration/checkerboard.json"));
+  const auto wall = nlohmann::json::parse(testing::read_text_file(dir / "s/calibration/single-wall.json"));
+  EXPECT_EQ(intrinsics["square_mm"], 0.75);
+  EXPECT_EQ(wall["checkerboard"]["square_mm"], 0.75);
+  EXPECT_EQ(intrinsics["inner_corners"], nlohmann::json({9, 6}));
+  const auto bad = run_skinmap({"simulate", "--out", (dir / "t").string(), "--calibration", "--board-square-mm", "0.01"});
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("calibration_options.square_mm"), std::string::npos) << bad.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "t/session.json"));
+}
+
 TEST(SkinmapSimulate, JsonModePrintsAResult) {
   testing::TempDir dir;
   const auto r = run_skinmap({"--json", "simulate", "--out", (dir / "s").string(), "--frames", "2", "--length-mm", "5"});

@@ -20,6 +20,7 @@ struct SimulateArgs {
   sim::SimulationOptions options;
   bool no_marker = false;
   std::string preview;
+  double board_square_mm = sim::CalibrationOptions{}.square_mm;
 };
 
 int run_simulate(SimulateArgs& a, const GlobalOptions& global) {
@@ -46,6 +47,7 @@ int run_simulate(SimulateArgs& a, const GlobalOptions& global) {
   }
   o.marker = !a.no_marker;
   o.preview = a.preview;
+  o.calibration_options.square_mm = o.calibration_options.wall_square_mm = a.board_square_mm;
   if (const std::string bad = o.check(); !bad.empty()) {
     std::fprintf(stderr, "skinmap simulate: invalid option: %s is out of range (see --help)\n", bad.c_str());
     return kExitUsage;
@@ -141,6 +143,9 @@ CommandRunner add_simulate_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--threads", o.threads, "Frames rendered at once (0: all hardware threads); output is the same")
       ->capture_default_str();
   cmd->add_flag("--calibration", o.calibration, "Also write calibration/ checkerboard and single-wall recordings");
+  cmd->add_option("--board-square-mm", a->board_square_mm,
+                  "Square side of both calibration boards, 9x6 inner corners (intrinsics and tank stand)")
+      ->capture_default_str();
   cmd->add_flag("--no-marker", a->no_marker, "No scale marker (the session then has arbitrary scale)");
   cmd->add_option("--marker-mm", o.marker_size_mm, "Side of the marker's square")->capture_default_str();
   cmd->add_option("--preview", a->preview, "Write a contact sheet PNG (raw, CLAHE, ultrasound)");
