@@ -156,6 +156,10 @@ int main(int argc, char** argv) {
     else if (std::strcmp(argv[i], "--budget") == 0) budget_on = std::atoi(argv[i + 1]) != 0;
     else if (std::strcmp(argv[i], "--floor-sigma-mm") == 0) calibration_options.floor_sigma_mm = std::atof(argv[i + 1]);
   }
+  if (seeds < 1 || subsets < 1 || square_sizes.empty() || !(square_sizes.front() > 0)) {
+    std::fprintf(stderr, "bench_us_calibration: --seeds, --subsets and --square-mm must be positive\n");
+    return 2;
+  }
   bench::BenchReport report(
       "us_calibration",
       "Single-wall ultrasound calibration (thesis 4.2.2) on simulated recordings (speckle, reverberation, shadowed "
