@@ -52,19 +52,22 @@ std::string name6(int i) {
   return name;
 }
 
+// The row (px) at which the true floor crosses `column` of the image at this pose.
+double true_floor_row(const Rigid3& pattern_from_image, double depth, double column, double spacing) {
+  const double cos_beam = std::max(0.3, pattern_from_image.rotation_matrix()(2, 1));
+  return (depth - (pattern_from_image * Eigen::Vector3d(column * spacing, 0, 0)).z()) / cos_beam / spacing;
+}
+
 // Mean absolute row error of the extracted floor points against the true floor.
 double line_error_px(const WallLine& line, const Rigid3& pattern_from_image, double depth, double spacing) {
-  const double cos_beam = std::max(0.3, pattern_from_image.rotation_matrix()(2, 1));
   double sum = 0.0;
-  for (const Eigen::Vector2d& p : line.points) {
-    const double range = (depth - (pattern_from_image * Eigen::Vector3d(p.x() * spacing, 0, 0)).z()) / cos_beam;
-    sum += std::abs(p.y() - range / spacing);
-  }
+  for (const Eigen::Vector2d& p : line.points) sum += std::abs(p.y() - true_floor_row(pattern_from_image, depth, p.x(), spacing));
   return line.points.empty() ? 0.0 : sum / static_cast<double>(line.points.size());
 }
 
-// The independent sample session's single-wall recording (the intrinsics of its
-// session.json, those it was rendered with) calibrated against its ground truth. Skipped, and said so, when ../shared is absent.
+// The independent sample session's single-wall recording (the intrinsics and pixel
+// spacing of its session.json, those it was rendered with) calibrated against its
+// ground truth. Skipped, and said so, when ../shared is absent.
 void sample_session_rows(const fs::path& session, const UltrasoundCalibrationOptions& calibration_options,
                          bench::BenchReport& report) {
   const fs::path truth_file = session / "ground_truth.json";
@@ -77,7 +80,10 @@ void sample_session_rows(const fs::path& session, const UltrasoundCalibrationOpt
   std::ifstream setup_in(session / "calibration/single-wall.json");
   const nlohmann::json setup = nlohmann::json::parse(setup_in);
   std::ifstream session_in(session / "session.json");
-  const nlohmann::json camera_block = nlohmann::json::parse(session_in)["camera"];
+  const nlohmann::json session_json = nlohmann::json::parse(session_in);
+  const nlohmann::json& camera_block = session_json["camera"];
+  const std::vector<double> spacing_mm = session_json["ultrasound"]["spacing_mm"].get<std::vector<double>>();
+  const Eigen::Vector2d spacing(spacing_mm.at(0), spacing_mm.at(1));
   const CameraModel camera = CameraModel::from_k(camera_block["K"].get<std::vector<double>>(),
                                                  camera_block["distortion"].get<std::vector<double>>(),
                                                  camera_block["width"].get<int>(), camera_block["height"].get<int>());
@@ -101,15 +107,13 @@ void sample_session_rows(const fs::path& session, const UltrasoundCalibrationOpt
     if (!m.usable) continue;
     const Rigid3 pattern_from_image =
         Rigid3::from_row_major16(truth["single_wall_T_pattern_camera"][i].get<std::vector<double>>()) * true_image;
-    const double cos_beam = pattern_from_image.rotation_matrix()(2, 1);
     for (const Eigen::Vector2d& p : m.line.points) {
-      signed_row_error += p.y() - (depth - (pattern_from_image * Eigen::Vector3d(p.x() * 0.1, 0, 0)).z()) / cos_beam / 0.1;
+      signed_row_error += p.y() - true_floor_row(pattern_from_image, depth, p.x(), spacing.y());
       ++points;
     }
     measured.push_back(m.view);
   }
-  const UltrasoundCalibration c = calibrate_single_wall(measured, Eigen::Vector2d(0.1, 0.1), depth, calibration_options,
-                                                        &camera, &board);
+  const UltrasoundCalibration c = calibrate_single_wall(measured, spacing, depth, calibration_options, &camera, &board);
   const std::string label = "sample session, " + std::to_string(measured.size()) + " views, true intrinsics";
   const double deg = rotation_distance_deg(c.camera_from_image, true_image), mm = translation_distance(c.camera_from_image, true_image);
   std::printf("%s: %.3f deg %.3f mm; floor rows %+.3f px from the truth on average\n", label.c_str(), deg, mm,
@@ -242,7 +246,7 @@ int main(int argc, char** argv) {
             if (m.usable) {
               const Rigid3 real = Rigid3::from_row_major16(gt["single_wall_T_pattern_camera"][static_cast<std::size_t>(i)].get<std::vector<double>>());
               ++usable_views;
-              line_err += line_error_px(m.line, real * true_image, co.wall_depth_mm, 0.1);
+              line_err += line_error_px(m.line, real * true_image, co.wall_depth_mm, spacing.y());
               board_deg += rotation_distance_deg(m.view.pattern_from_camera, real);
               board_mm += translation_distance(m.view.pattern_from_camera, real);
             }
@@ -258,10 +262,8 @@ int main(int argc, char** argv) {
           // variant swaps one measurement for the simulator's truth.
           const auto true_lines = [&](std::vector<SingleWallView> v) {
             for (std::size_t k = 0; k < v.size(); ++k) {
-              const Rigid3 pattern_from_image = real_poses[k] * true_image;
-              const double cos_beam = std::max(0.3, pattern_from_image.rotation_matrix()(2, 1));
               for (Eigen::Vector2d& p : v[k].line_px) {
-                p.y() = (co.wall_depth_mm - (pattern_from_image * Eigen::Vector3d(p.x() * 0.1, 0, 0)).z()) / cos_beam / 0.1;
+                p.y() = true_floor_row(real_poses[k] * true_image, co.wall_depth_mm, p.x(), spacing.y());
               }
             }
             return v;
