@@ -42,10 +42,13 @@ TEST(SkinmapCli, FeatureStudyMatchingOptionsChangeTheCorrespondencesAndBadOnesAr
     return nlohmann::json::parse(in).at(0).at("matches_mean").get<double>();
   };
   const double lowe = matches({"--mutual", "off"}), both_ways = matches({}), strict = matches({"--ratio", "0.6"});
-  std::printf("[ measure ] correspondences: ratio 0.8 alone %.1f, with the cross check %.1f, ratio 0.6 %.1f\n", lowe,
-              both_ways, strict);
+  const double weak = matches({"--contrast-threshold", "0.01"});
+  std::printf("[ measure ] correspondences: ratio 0.8 alone %.1f, with the cross check %.1f, ratio 0.6 %.1f, "
+              "contrast threshold 0.01 %.1f\n", lowe, both_ways, strict, weak);
   EXPECT_GE(lowe, both_ways);
   EXPECT_LT(strict, 0.8 * both_ways);
+  EXPECT_GT(weak, both_ways) << "weaker extrema kept, more correspondences";
+  EXPECT_EQ(testing::run_skinmap({"features", session.string(), "--contrast-threshold", "0"}).exit_code, 2);
   const auto bad = testing::run_skinmap({"features", session.string(), "--mutual", "maybe"});
   EXPECT_EQ(bad.exit_code, 2);
   EXPECT_NE(bad.err.find("--mutual"), std::string::npos) << bad.err;

@@ -75,6 +75,10 @@ CommandRunner add_features_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--mutual", options->mutual, "Also require the match to be best both ways")
       ->check(CLI::IsMember({"on", "off"}))
       ->capture_default_str();
+  cmd->add_option("--contrast-threshold", options->study.features.sift.contrast_threshold,
+                  "SIFT's contrast threshold, OpenCV's scale (lower keeps weaker extrema)")
+      ->check(CLI::Range(1e-4, 0.99))
+      ->capture_default_str();
   cmd->add_option("--out-json", options->json_out, "Also write the rows as JSON");
   cmd->add_option("--plot", options->plot, "Also write bar charts as PNG");
   return [options, &global] { return run_features(*options, global); };
