@@ -153,6 +153,8 @@ std::string UltrasoundCalibrationOptions::check() const {
   if (!(floor_sigma_mm > 0)) return "floor_sigma_mm must be positive";
   if (!(min_normal_spread_deg >= 0)) return "min_normal_spread_deg must not be negative";
   if (!(max_rotation_sd_deg > 0 && max_translation_sd_mm > 0)) return "the standard deviation limits must be positive";
+  if (!(elevation_side_deg >= 0 && elevation_side_deg < 45)) return "elevation_side_deg must be in [0, 45)";
+  if (min_views_each_elevation_side < 0) return "min_views_each_elevation_side must not be negative";
   return {};
 }
 
@@ -293,6 +295,25 @@ UltrasoundCalibration calibrate_single_wall(const std::vector<SingleWallView>& v
     }
   }
 
+  result.view_elevation_deg.assign(views.size(), 0.0);
+  for (std::size_t v = 0; v < views.size(); ++v) {
+    if (!used[v]) continue;
+    // The image's normal in the pattern frame; its floor-normal component is the sine of
+    // the elevational tilt.
+    const double s = (views[v].pattern_from_camera * result.camera_from_image).rotation_matrix()(2, 2);
+    const double tilt = rad_to_deg(std::asin(std::clamp(s, -1.0, 1.0)));
+    result.view_elevation_deg[v] = tilt;
+    if (tilt < -o.elevation_side_deg) ++result.views_tilted_below;
+    if (tilt > o.elevation_side_deg) ++result.views_tilted_above;
+  }
+  if (std::min(result.views_tilted_below, result.views_tilted_above) < o.min_views_each_elevation_side) {
+    result.warnings.push_back("the probe was tilted in elevation mostly one way (" + std::to_string(result.views_tilted_below) +
+                              " views beyond -" + format_number(o.elevation_side_deg) + " deg, " +
+                              std::to_string(result.views_tilted_above) + " beyond +" + format_number(o.elevation_side_deg) +
+                              "): the rotation about the transducer's axis may be off by several times its standard "
+                              "deviation; record at least " + std::to_string(o.min_views_each_elevation_side) +
+                              " views tilted each way");
+  }
   if (result.normal_spread_deg < o.min_normal_spread_deg) {
     result.warnings.push_back("the probe poses are too alike: the floor's normal seen from the camera varies by " +
                               format_number(result.normal_spread_deg) + " deg RMS (under " +
@@ -322,6 +343,7 @@ nlohmann::json ultrasound_calibration_to_json(const UltrasoundCalibration& c) {
                         {"views_used", c.views_used},
                         {"points", c.points},
                         {"normal_spread_deg", c.normal_spread_deg},
+                        {"views_tilted_in_elevation", {{"below", c.views_tilted_below}, {"above", c.views_tilted_above}}},
                         {"reciprocal_condition", c.reciprocal_condition},
                         {"joint_refined", c.joint_refined},
                         {"warnings", c.warnings}};

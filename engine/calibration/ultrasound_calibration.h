@@ -42,6 +42,14 @@ struct UltrasoundCalibrationOptions {
   double min_normal_spread_deg = 6.0;
   double max_rotation_sd_deg = 0.3;
   double max_translation_sd_mm = 0.3;
+  // Warning: fewer than this many views tilted beyond `elevation_side_deg` in elevation
+  // on one side of the floor's normal. The rotation about the transducer's axis is read
+  // from how the floor's depth changes with that tilt (odd in it), and the echo's depth
+  // bias grows with obliqueness either way (even in it): with one-sided tilts the two
+  // mix, and the error exceeds the solver's sd. bench_us_calibration: of 11 recordings
+  // only the worst (0.47 deg about that axis, 4.4 sd) had fewer than 3 views beyond -5.
+  double elevation_side_deg = 5.0;
+  int min_views_each_elevation_side = 3;
   // After the plane fit, refine board poses and T_camera_image jointly with the corners
   // (single_wall_bundle.h) when the camera and board are given; optionally with the
   // intrinsics too.
@@ -69,6 +77,8 @@ struct UltrasoundCalibration {
   std::array<double, 3> translation_sd_mm{};
   double reciprocal_condition = 0.0;   // of J^T J, rotation scaled by the image size
   double normal_spread_deg = 0.0;      // RMS angle of the floor normals (camera frame) about their mean
+  std::vector<double> view_elevation_deg;  // per input view: the image plane's tilt out of the floor's normal (0: no line)
+  int views_tilted_below = 0, views_tilted_above = 0;  // beyond -/+ elevation_side_deg
   Rigid3 plane_fit_camera_from_image;  // the six-unknown fit with the board poses held fixed
   bool joint_refined = false;
   double corner_rms_px = 0.0;          // after the joint refinement

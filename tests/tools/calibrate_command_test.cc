@@ -75,6 +75,11 @@ TEST(SkinmapCli, CalibrateUltrasoundRecoversTheSimulatedProbeTransform) {
   EXPECT_LT(mm, 0.6);
   EXPECT_LT(probe["residual_mm"].get<double>(), 0.1);
   EXPECT_GT(probe["std_dev"]["rotation_deg"][0].get<double>(), 0.0);
+  // Elevational tilts both ways on this recording: counted, per view, and not warned about.
+  EXPECT_GE(probe["views_tilted_in_elevation"]["below"].get<int>(), 3);
+  EXPECT_GE(probe["views_tilted_in_elevation"]["above"].get<int>(), 3);
+  EXPECT_TRUE(probe["views"][0].contains("elevation_deg"));
+  EXPECT_EQ(probe["warnings"].dump().find("mostly one way"), std::string::npos) << probe["warnings"].dump();
 }
 
 TEST(SkinmapCli, CalibrateUltrasoundOnTheSharedSessionIsCloseToItsCalibration) {

@@ -252,6 +252,7 @@ int run_ultrasound(const UltrasoundCalibrateOptions& options, const GlobalOption
       view["board_rms_px"] = measured[v].board_rms_px;
       view["line_coverage"] = measured[v].line.coverage;
       view["floor_rms_mm"] = result.view_rms_mm[v];
+      view["elevation_deg"] = result.view_elevation_deg[v];
     } else {
       view["reason"] = measured[v].reason;
       rejected.push_back(measured[v].view.name + ": " + measured[v].reason + "; view skipped");

@@ -73,6 +73,36 @@ TEST(UltrasoundCalibration, PosesThatOnlyTurnAboutTheFloorNormalAreReportedAsDeg
   EXPECT_LT(c.rms_mm, 1e-6);
 }
 
+// Views tilted in elevation to one side only leave the rotation about the transducer's
+// axis entangled with the echo's depth bias: warned about, with the counts; the same
+// number of views tilted both ways is not.
+TEST(UltrasoundCalibration, ElevationalTiltsToOneSideOnlyAreWarnedAbout) {
+  const auto elevation_deg = [](const SingleWallView& v) {
+    return rad_to_deg(std::asin((v.pattern_from_camera * rig()).rotation_matrix()(2, 2)));
+  };
+  std::vector<SingleWallView> one_sided, both;
+  for (const SingleWallView& v : exact_views(120, 30.0, 7)) {
+    if (elevation_deg(v) > -2.0 && one_sided.size() < 30) one_sided.push_back(v);
+    if (both.size() < 30) both.push_back(v);
+  }
+  ASSERT_EQ(one_sided.size(), 30u);
+  const auto warns = [](const UltrasoundCalibration& c) {
+    return std::any_of(c.warnings.begin(), c.warnings.end(),
+                       [](const std::string& w) { return w.find("mostly one way") != std::string::npos; });
+  };
+  const UltrasoundCalibration lopsided = calibrate_single_wall(one_sided, kSpacing, kDepth, {});
+  EXPECT_TRUE(warns(lopsided));
+  EXPECT_EQ(lopsided.views_tilted_below, 0);
+  EXPECT_GE(lopsided.views_tilted_above, 3);
+  EXPECT_NEAR(lopsided.view_elevation_deg[0], elevation_deg(one_sided[0]), 1e-6);
+  const UltrasoundCalibration balanced = calibrate_single_wall(both, kSpacing, kDepth, {});
+  EXPECT_FALSE(warns(balanced)) << balanced.views_tilted_below << " below, " << balanced.views_tilted_above << " above";
+  EXPECT_GE(std::min(balanced.views_tilted_below, balanced.views_tilted_above), 3);
+  UltrasoundCalibrationOptions bad;
+  bad.elevation_side_deg = -1.0;
+  EXPECT_FALSE(bad.check().empty());
+}
+
 TEST(UltrasoundCalibration, TooFewViewsWithALineIsAnError) {
   std::vector<SingleWallView> views = exact_views(8, 20.0, 3);
   for (std::size_t i = 0; i < 4; ++i) views[i].line_px.clear();
