@@ -306,6 +306,12 @@ UltrasoundCalibration calibrate_single_wall(const std::vector<SingleWallView>& v
     if (tilt < -o.elevation_side_deg) ++result.views_tilted_below;
     if (tilt > o.elevation_side_deg) ++result.views_tilted_above;
   }
+  if (result.normal_spread_deg < o.min_normal_spread_deg) {
+    result.warnings.push_back("the probe poses are too alike: the floor's normal seen from the camera varies by " +
+                              format_number(result.normal_spread_deg) + " deg RMS (under " +
+                              format_number(o.min_normal_spread_deg) +
+                              "); tilt the probe in several directions so that all six degrees of freedom are constrained");
+  }
   if (std::min(result.views_tilted_below, result.views_tilted_above) < o.min_views_each_elevation_side) {
     result.warnings.push_back("the probe was tilted in elevation mostly one way (" + std::to_string(result.views_tilted_below) +
                               " views beyond -" + format_number(o.elevation_side_deg) + " deg, " +
@@ -313,12 +319,6 @@ UltrasoundCalibration calibrate_single_wall(const std::vector<SingleWallView>& v
                               "): the rotation about the transducer's axis may be off by several times its standard "
                               "deviation; record at least " + std::to_string(o.min_views_each_elevation_side) +
                               " views tilted each way");
-  }
-  if (result.normal_spread_deg < o.min_normal_spread_deg) {
-    result.warnings.push_back("the probe poses are too alike: the floor's normal seen from the camera varies by " +
-                              format_number(result.normal_spread_deg) + " deg RMS (under " +
-                              format_number(o.min_normal_spread_deg) +
-                              "); tilt the probe in several directions so that all six degrees of freedom are constrained");
   }
   if (result.covariance.empty()) {
     result.warnings.push_back("the calibration is singular: the views do not constrain all six degrees of freedom "
