@@ -416,8 +416,8 @@ struct RelocalizationFigures {
 RelocalizationFigures relocalize_all(const SlamResult& map, const SimulatedScene& scene,
                                      const std::vector<std::optional<Rigid3>>& reference, bool skip_keyframes,
                                      const RetrievalOptions& retrieval = relocalization_retrieval_defaults()) {
-  const SlamOptions defaults;
-  const FeatureExtractor extractor(RelocalizationOptions{}.features, scene.camera());
+  const RelocalizationOptions relocalization;  // `skinmap relocalize`'s features and tracking
+  const FeatureExtractor extractor(relocalization.features, scene.camera());
   const MapDescriptorIndex index(map.map, retrieval);
   const ViewGeometry view{scene.camera().K(), scene.camera().width(), scene.camera().height()};
   std::vector<bool> keyframe(scene.frame_count(), false);
@@ -429,7 +429,7 @@ RelocalizationFigures relocalize_all(const SlamResult& map, const SimulatedScene
     if (keyframe[i] || !reference[i]) continue;
     ++f.frames;
     const FrameFeatures features = extractor.extract(scene.render_camera(i));
-    const FrameLocalization loc = relocalize_frame(map.map, index, features, view, defaults.tracking, false);
+    const FrameLocalization loc = relocalize_frame(map.map, index, features, view, relocalization.tracking, false);
     if (!loc.tracked) continue;
     ++f.found;
     const std::size_t visible = points_in_view(map.map, loc.camera_from_world, view.K, view.width, view.height, 0.0).size();
