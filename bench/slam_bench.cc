@@ -16,6 +16,7 @@
 // SKINMAP_BENCH_DEBUG prints per-window scale and per-frame errors;
 // SKINMAP_BENCH_NO_RELOCALIZATION skips the relocalization figures;
 // SKINMAP_BENCH_NO_STREAM_COMPARISON skips the other frame stream's runs;
+// SKINMAP_BENCH_NO_PROBE_CONTACT skips the runs with the probe-contact adjustment;
 // SKINMAP_BENCH_NO_FEATURES_ALONE skips the lower-leg scan's SIFT-alone baseline and
 // SKINMAP_BENCH_SPEED_STREAM=sift|klt runs it with one stream only;
 // SKINMAP_BENCH_MARKER_CHECK only compares the detected marker with its true projection. --marker-gamma G
@@ -156,6 +157,11 @@ Outcome run_on(CameraFrameSource& frames, const SimulatedScene& scene, const Sla
   return out;
 }
 
+// Where `skinmap reconstruct` takes the transducer face from the session's calibration.
+Eigen::Vector3d face_centre(const SimulatedScene& scene, const SimulationOptions& simulation) {
+  return transducer_face_centre(scene.camera_from_image(), simulation.ultrasound.width, simulation.ultrasound.spacing_mm);
+}
+
 Outcome run_case(const SimulatedScene& scene, const SlamOptions& options) {
   SceneCameraFrames frames(scene);
   return run_on(frames, scene, options);
@@ -192,12 +198,35 @@ void speed_case(bench::BenchReport& report, std::uint32_t seed) {
     report.add({label + ": SIFT features alone, 2 threads", features_only, "s", "", "baseline, same frames"});
   }
   std::string full_sift_label;
+  if (std::getenv("SKINMAP_BENCH_NO_PROBE_CONTACT") == nullptr) {
+    SlamOptions options;
+    options.marker_size_mm = simulation.marker_size_mm;
+    options.contact_in_camera_mm = face_centre(scene, simulation);
+    options.contact.enabled = true;
+    const Outcome outcome = run_on(frames, scene, options);
+    const std::string name = label + " (probe contact)";
+    if (outcome.error) {
+      const ContactAdjustment& contact = outcome.slam.contact;
+      std::printf("%s: %.1f s wall, %d sites, mean %.3f mm, max %.3f mm %.3f deg, drift %.3f mm %.3f deg /10mm, scale err %.2f%%\n",
+                  name.c_str(), outcome.seconds, contact.sites, outcome.error->mean_translation_mm,
+                  outcome.error->max_translation_mm, outcome.error->max_rotation_deg, outcome.error->drift_mm_per_10mm,
+                  outcome.error->drift_deg_per_10mm,
+                  outcome.aligned ? 100.0 * std::abs(1.0 / outcome.aligned->scale - 1.0) : -1.0);
+      report.add({name + ": mean translation error", outcome.error->mean_translation_mm, "mm", "", "against ground truth"});
+      report.add({name + ": max translation error", outcome.error->max_translation_mm, "mm", "", ""});
+      report.add({name + ": drift per 10 mm", outcome.error->drift_mm_per_10mm, "mm", "", ""});
+      report.add({name + ": rotation drift per 10 mm", outcome.error->drift_deg_per_10mm, "deg", "", ""});
+      report.add({name + ": keyframes with the face over mapped skin", static_cast<double>(contact.sites), "", "",
+                  contact.applied ? "adjusted" : contact.skipped});
+    }
+  }
   for (const FrameStreamKind kind : {FrameStreamKind::kSiftEveryFrame, FrameStreamKind::kTrackedKeyframes}) {
     if (const char* only = std::getenv("SKINMAP_BENCH_SPEED_STREAM"); only != nullptr && std::string(only) != to_string(kind)) {
       continue;  // development aid: one stream alone (sift or klt)
     }
     SlamOptions options;
     options.marker_size_mm = simulation.marker_size_mm;
+    options.contact_in_camera_mm = face_centre(scene, simulation);
     options.stream = kind;
     const double cpu_start = process_cpu_seconds();
     const Outcome outcome = run_on(frames, scene, options);
@@ -550,9 +579,13 @@ int main(int argc, char** argv) {
       bool full;              // loop closure and the final global adjustment on
       FrameStreamKind stream;
       std::string suffix;     // of the rows' names
+      bool contact = false;   // the probe-contact adjustment too
     };
     const FrameStreamKind main_stream = kMainStream;
     std::vector<Variant> variants = {{false, main_stream, " (incremental baseline)"}, {true, main_stream, ""}};
+    if (std::getenv("SKINMAP_BENCH_NO_PROBE_CONTACT") == nullptr) {
+      variants.push_back({true, main_stream, " (probe contact)", true});
+    }
     if (std::getenv("SKINMAP_BENCH_NO_STREAM_COMPARISON") == nullptr) {
       variants.push_back({true, kComparisonStream, " (" + stream_name(kComparisonStream) + ")"});
     }
@@ -565,6 +598,8 @@ int main(int argc, char** argv) {
       options.marker_size_mm = c.simulation.marker ? c.simulation.marker_size_mm : 0.0;
       options.loop_closure.enabled = full;
       options.final_bundle_adjustment = full;
+      options.contact.enabled = variant.contact;
+      options.contact_in_camera_mm = face_centre(scene, c.simulation);
       if (marker_gamma >= 0.0) options.marker.camera_gamma = marker_gamma;
       if (flat_skin) options.marker_fit.skin_height_field = false;
       const Outcome out = run_case(scene, options);
@@ -584,6 +619,10 @@ int main(int argc, char** argv) {
       std::printf("    stages: decode %.1f features %.1f (waited %.1f) init %.1f tracking %.1f mapping %.1f loops %.1f global BA %.1f refine %.1f scale %.2f s; marker views %d\n",
                   t.decode, t.features, t.waiting_for_frames, t.initialization, t.tracking, t.mapping, t.loop_closure, t.global_adjustment,
                   t.final_refinement, t.scale, out.slam.marker ? out.slam.marker->views : 0);
+      const ContactAdjustment& contact = out.slam.contact;
+      std::printf("    probe contact: %s, %d sites, depth %.3f mm, spread %.3f -> %.3f mm, rescale %.5f, %.1f s\n",
+                  contact.applied ? "applied" : contact.skipped.c_str(), contact.sites, contact.depth_mm,
+                  contact.spread_before_mm, contact.spread_after_mm, contact.rescale, t.contact_adjustment);
       if (std::getenv("SKINMAP_BENCH_DEBUG") != nullptr && out.aligned) {
         // Scale of the estimate against truth over successive windows of frames: a drifting
         // scale shows as a trend, a wrong marker scale as a constant offset.
@@ -622,7 +661,7 @@ int main(int argc, char** argv) {
       std::fflush(stdout);
       report.add({label + ": tracked frames", 100.0 * tracked / n, "%", "", "of " + std::to_string(static_cast<int>(n))});
       if (!out.error) continue;
-      const std::string base = comparison ? c.name + ": drift per 10 mm"
+      const std::string base = comparison || variant.contact ? c.name + ": drift per 10 mm"
                                : full     ? c.name + " (incremental baseline): drift per 10 mm"
                                           : "";
       report.add({label + ": drift per 10 mm", out.error->drift_mm_per_10mm, "mm", base, "target <= 0.3"});
@@ -635,6 +674,15 @@ int main(int argc, char** argv) {
       }
       report.add({label + ": max rotation error", out.error->max_rotation_deg, "deg", "", ""});
       if (out.slam.metric) report.add({label + ": scale error", scale_error, "%", "", "target <= 0.5"});
+      if (variant.contact) {
+        const ContactAdjustment& contact = out.slam.contact;
+        report.add({label + ": keyframes with the face over mapped skin", static_cast<double>(contact.sites), "",
+                    "", contact.applied ? "adjusted" : contact.skipped});
+        if (contact.applied) {
+          report.add({label + ": face depth spread after", contact.spread_after_mm, "mm", "",
+                      "before " + std::to_string(contact.spread_before_mm) + " mm"});
+        }
+      }
       // Same run, same map: the scale the square fitted from its corners alone would have
       // given (the marker is held on the mapped skin otherwise).
       if (out.slam.metric && out.aligned && out.slam.marker && out.slam.marker_free) {
@@ -646,7 +694,7 @@ int main(int argc, char** argv) {
       report.add({label + ": wall time", out.seconds, "s", "", std::to_string(static_cast<int>(n)) + " frames"});
       report.add({label + ": frames given a SIFT", static_cast<double>(out.slam.times.sift_frames), "", "",
                   stream_name(variant.stream)});
-      const bool relocalization = std::getenv("SKINMAP_BENCH_NO_RELOCALIZATION") == nullptr;
+      const bool relocalization = std::getenv("SKINMAP_BENCH_NO_RELOCALIZATION") == nullptr && !variant.contact;
       if (full && relocalization && c.name.find("plane linear natural") != std::string::npos) {
         // Relocalization, thesis protocol: the session's own non-keyframes against its map,
         // compared with their SLAM poses (map units: mm when metric, else the nominal

@@ -72,6 +72,8 @@ MethodOutput run_slam(SessionBundle& bundle, const SessionReconstructionOptions&
   const Session& session = bundle.session();
   SlamOptions slam_options = options.slam;
   slam_options.marker_size_mm = session.marker ? session.marker->size_mm : 0.0;
+  slam_options.contact_in_camera_mm =
+      transducer_face_centre(camera_from_image(session), session.ultrasound.width, session.ultrasound.spacing_mm[0]);
   BundleCameraFrames frames(bundle);
   const CameraModel camera = camera_model(session);
   SlamResult slam = run_skin_slam(frames, camera, slam_options, progress);

@@ -99,7 +99,8 @@ Report slam_report(const SlamResult& slam, const FusionResult* fusion) {
                    {"loop closure", t.loop_closure},
                    {"global bundle adjustment", t.global_adjustment},
                    {"final pose refinement", t.final_refinement},
-                   {"scale", t.scale}};
+                   {"scale", t.scale},
+                   {"probe contact adjustment", t.contact_adjustment}};
   if (fusion) report.stages.push_back({"pose fusion", fusion->seconds});
   report.extra["reprojection_error_meaning"] = "slam: RMS reprojection error of the frame's inlier map points, ideal pixels";
   report.extra["keyframe_meaning"] = "slam: the frame is a keyframe of the skin map";
@@ -137,6 +138,19 @@ Report slam_report(const SlamResult& slam, const FusionResult* fusion) {
                      {"linked_observations", e.linked_observations}});
   }
   report.extra["loop_closures"] = loops;
+  const ContactAdjustment& contact = slam.contact;
+  report.extra["probe_contact"] = {
+      {"applied", contact.applied},
+      {"skipped", contact.skipped},
+      {"sites", contact.sites},
+      {"depth_mm", contact.depth_mm},
+      {"spread_before_mm", contact.spread_before_mm},
+      {"spread_after_mm", contact.spread_after_mm},
+      {"rescale", contact.rescale},
+      {"meaning",
+       "a last global adjustment holding the transducer face (the ultrasound image's top centre) on the mapped skin at "
+       "the keyframes (sites) where it lay over it: the face's estimated mean depth in the skin, the RMS of the sites' "
+       "depths about it before and after, and the marker's scale refitted afterwards"}};
   report.extra["final_bundle_adjustment"] = {{"residuals", slam.final_bundle.residuals},
                                              {"initial_rms_px", slam.final_bundle.initial_rms_px},
                                              {"final_rms_px", slam.final_bundle.final_rms_px}};

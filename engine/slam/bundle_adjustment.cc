@@ -35,7 +35,7 @@ double reprojection_sq(const Rigid3& pose, const Eigen::Matrix3d& K, const Eigen
 }  // namespace
 
 BundleAdjustmentSummary adjust_bundle(SkinMap& map, const Eigen::Matrix3d& K, const std::vector<int>& variable,
-                                      const BundleAdjustmentOptions& options) {
+                                      const BundleAdjustmentOptions& options, BundleTerms* extra) {
   if (const std::string bad = options.check(); !bad.empty()) {
     throw Error(ErrorKind::kInvalidArgument, "bundle adjustment", "BundleAdjustmentOptions", bad);
   }
@@ -76,6 +76,7 @@ BundleAdjustmentSummary adjust_bundle(SkinMap& map, const Eigen::Matrix3d& K, co
       ++summary.residuals;
     }
   }
+  if (extra != nullptr) extra->add_to(problem, cameras, positions);
   for (auto& [k, c] : cameras) {
     if (variable_set.count(k) == 0) problem.SetParameterBlockConstant(c.data());
   }
@@ -134,10 +135,10 @@ BundleAdjustmentSummary adjust_bundle(SkinMap& map, const Eigen::Matrix3d& K, co
 }
 
 BundleAdjustmentSummary adjust_whole_map(SkinMap& map, const Eigen::Matrix3d& K,
-                                         const BundleAdjustmentOptions& options) {
+                                         const BundleAdjustmentOptions& options, BundleTerms* extra) {
   std::vector<int> variable;
   for (int k = 1; k < map.keyframe_count(); ++k) variable.push_back(k);
-  return adjust_bundle(map, K, variable, options);
+  return adjust_bundle(map, K, variable, options, extra);
 }
 
 }  // namespace skinmap

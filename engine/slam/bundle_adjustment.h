@@ -4,12 +4,18 @@
 // global (every keyframe but the first).
 #pragma once
 
+#include <array>
+#include <map>
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
 
 #include "engine/slam/skin_map.h"
+
+namespace ceres {
+class Problem;
+}
 
 namespace skinmap {
 
@@ -36,15 +42,26 @@ struct BundleAdjustmentSummary {
   int points_dropped = 0;
 };
 
+// Further terms of an adjustment on its parameter blocks (the probe's contact with the
+// skin): added once the reprojection terms are in, given the cameras (angle-axis and
+// translation of camera_from_world, by keyframe) and the points (by map index) it holds.
+// The problem does not own loss functions; the terms must keep theirs.
+class BundleTerms {
+ public:
+  virtual ~BundleTerms() = default;
+  virtual void add_to(ceres::Problem& problem, std::map<int, std::array<double, 6>>& cameras,
+                      std::map<int, Eigen::Vector3d>& points) = 0;
+};
+
 // Adjusts the keyframes in `variable` and every valid point they observe; other
 // keyframes observing those points constrain them but stay fixed. At least one
 // keyframe must stay fixed to hold the gauge: if every observer is variable, the
 // lowest-numbered keyframe is held.
 BundleAdjustmentSummary adjust_bundle(SkinMap& map, const Eigen::Matrix3d& K, const std::vector<int>& variable,
-                                      const BundleAdjustmentOptions& options);
+                                      const BundleAdjustmentOptions& options, BundleTerms* extra = nullptr);
 
 // Every keyframe but the first.
 BundleAdjustmentSummary adjust_whole_map(SkinMap& map, const Eigen::Matrix3d& K,
-                                         const BundleAdjustmentOptions& options);
+                                         const BundleAdjustmentOptions& options, BundleTerms* extra = nullptr);
 
 }  // namespace skinmap

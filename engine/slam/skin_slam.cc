@@ -1,6 +1,7 @@
 #include "engine/slam/skin_slam.h"
 
 #include <chrono>
+#include <cmath>
 #include <memory>
 
 #include "engine/core/error.h"
@@ -96,6 +97,9 @@ class SessionSlam {
     start = Clock::now();
     apply_marker_scale();
     result_.times.scale = seconds_since(start);
+    start = Clock::now();
+    adjust_to_probe_contact(bundle);
+    result_.times.contact_adjustment = seconds_since(start);
     return finish();
   }
 
@@ -336,6 +340,59 @@ class SessionSlam {
     return fit_skin_at_marker(near, sightings, view_.K);
   }
 
+  // A global adjustment with the transducer face held on the mapped skin, then every
+  // frame re-refined and the marker's scale refitted (the adjustment holds one keyframe
+  // distance, not the marker's side, and moves the skin the marker lies on).
+  void adjust_to_probe_contact(const BundleAdjustmentOptions& bundle) {
+    ContactAdjustment& out = result_.contact;
+    if (!options_.contact.enabled) {
+      out.skipped = "disabled";
+      return;
+    }
+    if (!options_.contact_in_camera_mm) {
+      out.skipped = "the session has no probe calibration";
+      return;
+    }
+    if (!result_.metric) {
+      out.skipped = "the map has no metric scale";
+      return;
+    }
+    const Eigen::Vector3d& contact = *options_.contact_in_camera_mm;
+    const std::vector<ContactSite> sites = find_contact_sites(map(), contact, options_.contact);
+    out.sites = static_cast<int>(sites.size());
+    if (out.sites < options_.contact.min_sites) {
+      out.skipped = "the face came over mapped skin at " + std::to_string(out.sites) + " keyframes, fewer than " +
+                    std::to_string(options_.contact.min_sites);
+      return;
+    }
+    const auto spread = [](const std::vector<double>& depths, double& mean) {
+      mean = 0.0;
+      for (double d : depths) mean += d / static_cast<double>(depths.size());
+      double sq = 0.0;
+      for (double d : depths) sq += (d - mean) * (d - mean);
+      return std::sqrt(sq / static_cast<double>(depths.size()));
+    };
+    double mean = 0.0;
+    out.spread_before_mm = spread(contact_depths(map(), contact, sites), mean);
+    // Non-keyframes follow their reference keyframe's move in refine_all_frames().
+    for (std::size_t i = 0; i < records_.size(); ++i) {
+      FrameRecord& record = records_[i];
+      if (record.reference_keyframe >= 0) record.reference_pose = map().keyframe(record.reference_keyframe).camera_from_world;
+    }
+    ProbeContactTerms terms(sites, contact, options_.contact, mean);
+    out.bundle = adjust_whole_map(map(), view_.K, bundle, &terms);
+    out.depth_mm = terms.depth_mm();
+    out.spread_after_mm = spread(contact_depths(map(), contact, sites), mean);
+    out.applied = true;
+    refine_all_frames();
+    const double before = result_.scale_applied;
+    apply_marker_scale();
+    out.rescale = result_.scale_applied / before;
+    log(LogLevel::kInfo, "slam.probe_contact",
+        {{"sites", out.sites}, {"depth_mm", out.depth_mm}, {"spread_before_mm", out.spread_before_mm},
+         {"spread_after_mm", out.spread_after_mm}, {"rescale", out.rescale}});
+  }
+
   void apply_marker_scale() {
     if (options_.marker_size_mm <= 0.0) return;
     std::vector<MarkerSighting> sightings;
@@ -381,7 +438,7 @@ class SessionSlam {
     }
     result_.marker = fit;
     result_.metric = true;
-    result_.scale_applied = scale;
+    result_.scale_applied *= scale;
   }
 
   const CameraModel& camera_;

@@ -62,6 +62,19 @@ struct SlamStageTimes {
   double global_adjustment = 0.0;
   double final_refinement = 0.0;
   double scale = 0.0;
+  double contact_adjustment = 0.0;  // the probe-contact adjustment, its re-refinement and re-scaling
+};
+
+// The last global adjustment, holding the transducer face on the mapped skin.
+struct ContactAdjustment {
+  bool applied = false;
+  std::string skipped;           // why not, when it was not
+  int sites = 0;                 // keyframes whose face lay over mapped skin
+  double depth_mm = 0.0;         // the face's estimated mean depth in the skin
+  double spread_before_mm = 0.0; // RMS of the sites' depths about their mean, before and after
+  double spread_after_mm = 0.0;
+  BundleAdjustmentSummary bundle;
+  double rescale = 1.0;          // the marker's scale refitted afterwards (x)
 };
 
 struct SlamResult {
@@ -78,6 +91,7 @@ struct SlamResult {
   std::optional<MapInitialization> initialization;
   std::vector<LoopClosureEvent> loops;
   BundleAdjustmentSummary final_bundle;
+  ContactAdjustment contact;
   SlamStageTimes times;
   std::size_t map_bytes = 0;
 };

@@ -88,6 +88,8 @@ std::string SlamOptions::check() const {
   if (auto bad = prefixed("marker", marker.check()); !bad.empty()) return bad;
   if (auto bad = prefixed("marker_fit", marker_fit.check()); !bad.empty()) return bad;
   if (!(marker_size_mm >= 0.0)) return "marker_size_mm must not be negative";
+  if (auto bad = prefixed("contact", contact.check()); !bad.empty()) return bad;
+  if (contact_in_camera_mm && !contact_in_camera_mm->allFinite()) return "contact_in_camera_mm must be finite";
   if (threads < 1) return "threads must be at least 1";
   return {};
 }

@@ -15,6 +15,7 @@
 #include "engine/slam/guided_matching.h"
 #include "engine/slam/map_descriptor_index.h"
 #include "engine/slam/marker_scale.h"
+#include "engine/slam/probe_contact.h"
 #include "engine/slam/surface_consistency.h"
 
 namespace skinmap {
@@ -159,6 +160,11 @@ struct SlamOptions {
   }();
   MarkerFitOptions marker_fit;
   double marker_size_mm = 0.0;  // 0: no marker, arbitrary scale
+  // The transducer face's centre in the camera frame (mm; the ultrasound image's top
+  // centre through T_camera_image), when the session has a probe calibration. With a
+  // metric map, a last global adjustment holds the face on the mapped skin (probe_contact.h).
+  std::optional<Eigen::Vector3d> contact_in_camera_mm;
+  ProbeContactOptions contact;
   int threads = 2;              // SIFT stream's extraction (bundle adjustment runs on one, to repeat exactly)
 
   std::string check() const;

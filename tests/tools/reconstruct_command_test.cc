@@ -151,5 +151,31 @@ TEST(SkinmapCli, ReconstructWithFusionReportsFusedPosesAndTheirUncertainty) {
   EXPECT_FALSE(std::filesystem::exists(dir / "p/poses.json"));
 }
 
+// With a marker and a probe calibration, the face is held on the skin it slid over: the
+// sites' depths agree better afterwards, and the report says so; a bad value is refused.
+TEST(SkinmapCli, ReconstructWithProbeContactHoldsTheFaceOnTheMappedSkin) {
+  testing::TempDir dir;
+  const auto simulated =
+      testing::run_skinmap({"simulate", "--out", (dir / "s").string(), "--length-mm", "50", "--seed", "5"});
+  ASSERT_EQ(simulated.exit_code, 0) << simulated.out << simulated.err;
+  const auto held = testing::run_skinmap(
+      {"reconstruct", (dir / "s").string(), "--out", (dir / "o").string(), "--probe-contact", "on"});
+  ASSERT_EQ(held.exit_code, 0) << held.out << held.err;
+  const nlohmann::json report = nlohmann::json::parse(std::ifstream(dir / "o/report.json"));
+  const nlohmann::json& contact = report["probe_contact"];
+  ASSERT_TRUE(contact["applied"].get<bool>()) << contact.dump();
+  EXPECT_GE(contact["sites"].get<int>(), 5);
+  EXPECT_LT(contact["spread_after_mm"].get<double>(), contact["spread_before_mm"].get<double>());
+  // The simulator presses the face 0.4 +- 0.2 mm in; the estimate also takes up the
+  // drift that offsets every site alike (1.56 mm on this session).
+  EXPECT_GT(contact["depth_mm"].get<double>(), -0.5);
+  EXPECT_LT(contact["depth_mm"].get<double>(), 2.5);
+  EXPECT_NEAR(contact["rescale"].get<double>(), 1.0, 0.02);
+  const auto bad = testing::run_skinmap(
+      {"reconstruct", (dir / "s").string(), "--out", (dir / "b").string(), "--probe-contact", "maybe"});
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("--probe-contact"), std::string::npos) << bad.err;
+}
+
 }  // namespace
 }  // namespace skinmap

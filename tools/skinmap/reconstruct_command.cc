@@ -19,6 +19,7 @@ struct ReconstructCommandOptions {
   std::string out;
   std::string method = "auto";
   std::string fusion = "off";
+  std::string probe_contact = "off";
   std::string grey = "Y";
   bool loop_closure = true;
   int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
@@ -43,6 +44,7 @@ int run_reconstruct(ReconstructCommandOptions& options, const GlobalOptions& glo
   options.reconstruction.volume.threads = options.threads;
   options.reconstruction.slam.threads = options.threads;
   options.reconstruction.slam.loop_closure.enabled = options.loop_closure;
+  options.reconstruction.slam.contact.enabled = options.probe_contact == "on";
   SessionBundle bundle = SessionBundle::open(options.bundle, {}, progress);
   const ReconstructionSummary summary = reconstruct_session(bundle, options.reconstruction, options.out, progress);
   const nlohmann::json* fusion = nullptr;
@@ -111,6 +113,11 @@ CommandRunner add_reconstruct_command(CLI::App& app, const GlobalOptions& global
       ->capture_default_str();
   cmd->add_option("--min-inliers", options->reconstruction.planar.min_inliers,
                   "Planar: fewest homography inliers for a tracked frame")
+      ->capture_default_str();
+  cmd->add_option("--probe-contact", options->probe_contact,
+                  "Skin SLAM with a marker: a last global adjustment holding the transducer face on the mapped skin "
+                  "(report.json's probe_contact block): on or off")
+      ->check(CLI::IsMember({"on", "off"}))
       ->capture_default_str();
   cmd->add_flag("!--no-loop-closure", options->loop_closure, "Skin SLAM without loop closure (the thesis' scheme)");
   cmd->add_option("--threads", options->threads, "Feature, bundle adjustment and compounding threads (the volume does not depend on it)")
