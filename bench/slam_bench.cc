@@ -675,7 +675,6 @@ int main(int argc, char** argv) {
       report.add({label + ": max rotation error", out.error->max_rotation_deg, "deg", "", ""});
       if (out.slam.metric) report.add({label + ": scale error", scale_error, "%", "", "target <= 0.5"});
       if (variant.contact) {
-        const ContactAdjustment& contact = out.slam.contact;
         report.add({label + ": keyframes with the face over mapped skin", static_cast<double>(contact.sites), "",
                     "", contact.applied ? "adjusted" : contact.skipped});
         if (contact.applied) {
