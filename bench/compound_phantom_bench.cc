@@ -182,7 +182,7 @@ SlamPoses slam_poses(const sim::SimulatedScene& scene) {
     ++out.tracked;
     const Rigid3 estimated = slam.frames[i].camera_from_world.inverse() * scene.camera_from_image();
     out.world_from_image.push_back(estimated);
-    for (const Eigen::Vector3d corner : {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(w, 0, 0), Eigen::Vector3d(0, h, 0),
+    for (const Eigen::Vector3d& corner : {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(w, 0, 0), Eigen::Vector3d(0, h, 0),
                                          Eigen::Vector3d(w, h, 0)}) {
       from.push_back(scene.world_from_image(i) * corner);
       to.push_back(estimated * corner);

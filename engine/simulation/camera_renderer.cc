@@ -179,9 +179,9 @@ CameraRenderer::CameraRenderer(const CameraModel& camera, const Surface& surface
   for (int i = 0, count = static_cast<int>(tile_mm * tile_mm * 0.12); i < count; ++i) {
     const double r = rng.uniform(0.15, 0.8) / kGelStep;
     const cv::Point c(rng.uniform(0, n), rng.uniform(0, n));
-    const cv::Scalar h(rng.uniform(0.5, 1.0) * r);
+    const cv::Scalar lump(rng.uniform(0.5, 1.0) * r);
     for (int dy = -n; dy <= n; dy += n)  // drawn wrapped, so the tile is periodic
-      for (int dx = -n; dx <= n; dx += n) cv::circle(height, c + cv::Point(dx, dy), static_cast<int>(r), h, cv::FILLED);
+      for (int dx = -n; dx <= n; dx += n) cv::circle(height, c + cv::Point(dx, dy), static_cast<int>(r), lump, cv::FILLED);
   }
   blur_periodic(height, 0.25 / kGelStep, 0.25 / kGelStep);
   auto noise = [&rng, n](double sigma_u_mm, double sigma_v_mm) {

@@ -147,7 +147,9 @@ TEST(MarkerScale, OnALimbTheSkinIsTakenWhereTheMarkerLiesNotAsThePlaneAroundIt) 
   std::vector<Eigen::Vector3d> band;
   for (int i = 0; i < 60; ++i) band.emplace_back(centre.x() + 0.2 * (i % 30) - 3.0, centre.y() + 0.05 * (i / 30), 27.5);
   const auto flat = fit_skin_at_marker(band, sightings(1.0, 0.2, 8, 12), testing::rig_K());
-  if (flat) EXPECT_NEAR(depth_at_marker(*flat), 27.5, 0.01);
+  if (flat) {
+    EXPECT_NEAR(depth_at_marker(*flat), 27.5, 0.01);
+  }
 }
 
 // Median over the frames that see the whole marker of detected side / true side - 1,

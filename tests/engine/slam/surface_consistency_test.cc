@@ -45,7 +45,9 @@ void expect_separates(const Scene& s, const std::vector<bool>& consistent, doubl
     }
   }
   EXPECT_GE(kept, min_kept * real) << kept << " of " << real << " skin points kept";
-  if (ghosts > 0) EXPECT_GE(rejected, min_rejected * ghosts) << rejected << " of " << ghosts << " ghosts rejected";
+  if (ghosts > 0) {
+    EXPECT_GE(rejected, min_rejected * ghosts) << rejected << " of " << ghosts << " ghosts rejected";
+  }
 }
 
 TEST(SurfaceConsistency, RejectsAGelLayerAmongSkinPointsOnATiltedLimb) {
