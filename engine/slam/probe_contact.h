@@ -33,7 +33,8 @@ struct ProbeContactOptions {
   // end, 1 mm off after the drift, and the adjustment tilts those keyframes (their tilt
   // about the lateral axis is what one view determines worst) rather than unbend the
   // chain; a global adjustment over non-rigid skin also costs drift by itself (0.40 on
-  // the plane with the contact's weight near zero; slam_options.h).
+  // the plane with the contact's weight near zero; slam_options.h). Over more patients
+  // (seeds 8-11, README) it helped on 9 of 11 sweeps, mean -10% with the bench's.
   bool enabled = false;
   // Spread of the face's depth in the skin between keyframes (mm): the sonographer's
   // pressure varies (the simulator's by +-0.2 mm about 0.4 mm). Its mean is unknown and
