@@ -8,7 +8,8 @@
 // Beside it, the same full runs with the other frame stream (SIFT on every frame against
 // Lucas-Kanade between SIFT keyframes, SlamOptions::stream), for speed against accuracy.
 //
-// Usage: bench_slam [--quick] [--only NAME] [--length-mm L] [--seed N] [--results DIR]
+// Usage: bench_slam [--quick] [--only NAME] [--length-mm L] [--seed N] [--seeds COUNT] [--results DIR]
+// --seeds COUNT > 1 runs the sweeps for COUNT patients from --seed instead (skin_slam_seeds.json).
 //                   [--marker-gamma G] [--flat-skin]
 // `--only lower-leg` runs the speed case alone.
 // Development aids (environment): SKINMAP_BENCH_SESSION=DIR evaluates one recorded
@@ -28,6 +29,7 @@
 #include <ctime>
 #include <cstring>
 #include <fstream>
+#include <map>
 #include <thread>
 #include <string>
 #include <vector>
@@ -500,11 +502,81 @@ void add_relocalization(bench::BenchReport& report, const std::string& label, co
   report.add({label + ": mean rotation error", f.mean_deg, "deg", "", "target <= 0.3 (thesis 0.42-0.60)"});
 }
 
+// The same sweeps for `count` patients (seeds first..first+count-1): one seed is one sample
+// of a wide spread (session 12: plane drift 0.15-0.71 mm per 10 mm over five seeds), so
+// choices between methods are read from the medians. Full runs only, with and without
+// the probe contact (SKINMAP_BENCH_NO_PROBE_CONTACT: without only).
+void seeds_study(bench::BenchReport& report, double length_mm, std::uint32_t first, int count, const std::string& only) {
+  struct Figures {
+    std::vector<double> drift, max_mm, scale, tracked;
+  };
+  const auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    const std::size_t n = v.size();
+    return n == 0 ? -1.0 : n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+  };
+  const bool contact_too = std::getenv("SKINMAP_BENCH_NO_PROBE_CONTACT") == nullptr;
+  const std::vector<Case> names = cases(length_mm, first, false);
+  for (std::size_t c = 0; c < names.size(); ++c) {
+    if (!only.empty() && names[c].name.find(only) == std::string::npos) continue;
+    std::map<bool, Figures> by_variant;
+    for (int k = 0; k < count; ++k) {
+      const std::uint32_t seed = first + static_cast<std::uint32_t>(k);
+      const Case one = cases(length_mm, seed, false)[c];
+      const SimulatedScene scene(one.simulation);
+      for (const bool contact : {false, true}) {
+        if (contact && !contact_too) continue;
+        SlamOptions options;
+        options.marker_size_mm = one.simulation.marker ? one.simulation.marker_size_mm : 0.0;
+        options.contact.enabled = contact;
+        options.contact_in_camera_mm = face_centre(scene, one.simulation);
+        const Outcome out = run_case(scene, options);
+        const std::string label = one.name + (contact ? " (probe contact)" : "") + ", seed " + std::to_string(seed);
+        const double n = static_cast<double>(out.slam.frames.size());
+        const double tracked = 100.0 * out.tracked / std::max(1.0, n);
+        report.add({label + ": tracked frames", tracked, "%", "", ""});
+        Figures& f = by_variant[contact];
+        f.tracked.push_back(tracked);
+        if (!out.error) {
+          std::printf("%-56s tracked %.0f%%, no error against the truth (first frame untracked)\n", label.c_str(), tracked);
+          continue;
+        }
+        const double scale = out.slam.metric && out.aligned ? 100.0 * std::abs(1.0 / out.aligned->scale - 1.0) : -1.0;
+        std::printf("%-56s tracked %.0f%% drift %.3f mm /10mm max %.3f mm scale err %.2f%%\n", label.c_str(), tracked,
+                    out.error->drift_mm_per_10mm, out.error->max_translation_mm, scale);
+        std::fflush(stdout);
+        report.add({label + ": drift per 10 mm", out.error->drift_mm_per_10mm, "mm", "", "target <= 0.3"});
+        report.add({label + ": max translation error", out.error->max_translation_mm, "mm", "", ""});
+        f.drift.push_back(out.error->drift_mm_per_10mm);
+        f.max_mm.push_back(out.error->max_translation_mm);
+        if (scale >= 0.0) {
+          report.add({label + ": scale error", scale, "%", "", "target <= 0.5"});
+          f.scale.push_back(scale);
+        }
+      }
+    }
+    const std::string over = " over " + std::to_string(count) + " seeds from " + std::to_string(first);
+    for (const auto& [contact, f] : by_variant) {
+      const std::string name = names[c].name + (contact ? " (probe contact)" : "");
+      const std::string base = contact ? names[c].name + ": median drift per 10 mm" + over : "";
+      report.add({name + ": median drift per 10 mm" + over, median(f.drift), "mm", base,
+                  std::to_string(f.drift.size()) + " with an error; target <= 0.3"});
+      report.add({name + ": median max translation error" + over, median(f.max_mm), "mm", "", ""});
+      if (!f.scale.empty()) report.add({name + ": median scale error" + over, median(f.scale), "%", "", "target <= 0.5"});
+      report.add({name + ": fewest tracked frames" + over, *std::min_element(f.tracked.begin(), f.tracked.end()), "%",
+                  "", "target >= 99 natural skin, 100 artificial"});
+      std::printf("%-56s median drift %.3f mm /10mm, median max %.3f mm\n", (name + over).c_str(), median(f.drift),
+                  median(f.max_mm));
+    }
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   double length_mm = 60.0;
   std::uint32_t seed = 7;
+  int seeds = 1;
   bool quick = false;
   std::string only;
   double marker_gamma = -1.0;  // development aid: <0 keeps SlamOptions' choice
@@ -515,6 +587,7 @@ int main(int argc, char** argv) {
     else if (i + 1 < argc && std::strcmp(argv[i], "--only") == 0) only = argv[++i];
     else if (i + 1 < argc && std::strcmp(argv[i], "--length-mm") == 0) length_mm = std::atof(argv[++i]);
     else if (i + 1 < argc && std::strcmp(argv[i], "--seed") == 0) seed = static_cast<std::uint32_t>(std::atoi(argv[++i]));
+    else if (i + 1 < argc && std::strcmp(argv[i], "--seeds") == 0) seeds = std::atoi(argv[++i]);
     else if (i + 1 < argc && std::strcmp(argv[i], "--results") == 0) results = argv[++i];
     else if (i + 1 < argc && std::strcmp(argv[i], "--marker-gamma") == 0) marker_gamma = std::atof(argv[++i]);
     else if (std::strcmp(argv[i], "--flat-skin") == 0) flat_skin = true;
@@ -553,6 +626,23 @@ int main(int argc, char** argv) {
                   e->max_translation_mm, e->max_rotation_deg, 100.0 * std::abs(1.0 / a->scale - 1.0),
                   slam.marker ? slam.marker->views : 0);
     }
+    return 0;
+  }
+  if (seeds < 1) {
+    std::fprintf(stderr, "bench_slam: --seeds must be at least 1\n");
+    return 2;
+  }
+  if (seeds > 1) {
+    bench::BenchReport study(
+        "skin_slam_seeds",
+        "Skin SLAM's sweeps (as skin_slam) for several simulated patients (seeds), full runs with and without the "
+        "probe-contact adjustment: per seed the drift per 10 mm, max translation error, scale error and tracked frames, "
+        "and their medians; the probe-contact medians are compared with the plain ones of the same run.");
+    study.set_parameter("length_mm", length_mm);
+    study.set_parameter("first_seed", seed);
+    study.set_parameter("seeds", seeds);
+    seeds_study(study, length_mm, seed, seeds, only);
+    study.write(results);
     return 0;
   }
   bench::BenchReport report(
