@@ -159,9 +159,19 @@ Outcome run_on(CameraFrameSource& frames, const SimulatedScene& scene, const Sla
   return out;
 }
 
-// Where `skinmap reconstruct` takes the transducer face from the session's calibration.
-Eigen::Vector3d face_centre(const SimulatedScene& scene, const SimulationOptions& simulation) {
-  return transducer_face_centre(scene.camera_from_image(), simulation.ultrasound.width, simulation.ultrasound.spacing_mm);
+// SLAM's defaults with what `skinmap reconstruct` takes from a session: the marker's size
+// and the transducer face from the probe calibration.
+SlamOptions scene_slam_options(const SimulatedScene& scene, const SimulationOptions& simulation) {
+  SlamOptions options;
+  options.marker_size_mm = simulation.marker ? simulation.marker_size_mm : 0.0;
+  options.contact_in_camera_mm =
+      transducer_face_centre(scene.camera_from_image(), simulation.ultrasound.width, simulation.ultrasound.spacing_mm);
+  return options;
+}
+
+// |estimated / true scale - 1| in percent, or -1 without an aligned error.
+double scale_error_percent(const std::optional<TrajectoryError>& aligned) {
+  return aligned ? 100.0 * std::abs(1.0 / aligned->scale - 1.0) : -1.0;
 }
 
 Outcome run_case(const SimulatedScene& scene, const SlamOptions& options) {
@@ -201,9 +211,7 @@ void speed_case(bench::BenchReport& report, std::uint32_t seed) {
   }
   std::string full_sift_label;
   if (std::getenv("SKINMAP_BENCH_NO_PROBE_CONTACT") == nullptr) {
-    SlamOptions options;
-    options.marker_size_mm = simulation.marker_size_mm;
-    options.contact_in_camera_mm = face_centre(scene, simulation);
+    SlamOptions options = scene_slam_options(scene, simulation);
     options.contact.enabled = true;
     const Outcome outcome = run_on(frames, scene, options);
     const std::string name = label + " (probe contact)";
@@ -213,7 +221,7 @@ void speed_case(bench::BenchReport& report, std::uint32_t seed) {
                   name.c_str(), outcome.seconds, contact.sites, outcome.error->mean_translation_mm,
                   outcome.error->max_translation_mm, outcome.error->max_rotation_deg, outcome.error->drift_mm_per_10mm,
                   outcome.error->drift_deg_per_10mm,
-                  outcome.aligned ? 100.0 * std::abs(1.0 / outcome.aligned->scale - 1.0) : -1.0);
+                  scale_error_percent(outcome.aligned));
       report.add({name + ": mean translation error", outcome.error->mean_translation_mm, "mm", "", "against ground truth"});
       report.add({name + ": max translation error", outcome.error->max_translation_mm, "mm", "", ""});
       report.add({name + ": drift per 10 mm", outcome.error->drift_mm_per_10mm, "mm", "", ""});
@@ -226,9 +234,7 @@ void speed_case(bench::BenchReport& report, std::uint32_t seed) {
     if (const char* only = std::getenv("SKINMAP_BENCH_SPEED_STREAM"); only != nullptr && std::string(only) != to_string(kind)) {
       continue;  // development aid: one stream alone (sift or klt)
     }
-    SlamOptions options;
-    options.marker_size_mm = simulation.marker_size_mm;
-    options.contact_in_camera_mm = face_centre(scene, simulation);
+    SlamOptions options = scene_slam_options(scene, simulation);
     options.stream = kind;
     const double cpu_start = process_cpu_seconds();
     const Outcome outcome = run_on(frames, scene, options);
@@ -255,7 +261,7 @@ void speed_case(bench::BenchReport& report, std::uint32_t seed) {
     if (error) {
       std::printf("    error: mean %.3f mm, max %.3f mm %.3f deg, drift %.3f mm %.3f deg /10mm, scale err %.2f%%\n",
                   error->mean_translation_mm, error->max_translation_mm, error->max_rotation_deg, error->drift_mm_per_10mm,
-                  error->drift_deg_per_10mm, aligned ? 100.0 * std::abs(1.0 / aligned->scale - 1.0) : -1.0);
+                  error->drift_deg_per_10mm, scale_error_percent(aligned));
     }
     std::fflush(stdout);
     const std::string wall = name + ": whole reconstruction, 2 threads";
@@ -526,10 +532,8 @@ void seeds_study(bench::BenchReport& report, double length_mm, std::uint32_t fir
       const SimulatedScene scene(one.simulation);
       for (const bool contact : {false, true}) {
         if (contact && !contact_too) continue;
-        SlamOptions options;
-        options.marker_size_mm = one.simulation.marker ? one.simulation.marker_size_mm : 0.0;
+        SlamOptions options = scene_slam_options(scene, one.simulation);
         options.contact.enabled = contact;
-        options.contact_in_camera_mm = face_centre(scene, one.simulation);
         const Outcome out = run_case(scene, options);
         const std::string label = one.name + (contact ? " (probe contact)" : "") + ", seed " + std::to_string(seed);
         const double n = static_cast<double>(out.slam.frames.size());
@@ -541,7 +545,7 @@ void seeds_study(bench::BenchReport& report, double length_mm, std::uint32_t fir
           std::printf("%-56s tracked %.0f%%, no error against the truth (first frame untracked)\n", label.c_str(), tracked);
           continue;
         }
-        const double scale = out.slam.metric && out.aligned ? 100.0 * std::abs(1.0 / out.aligned->scale - 1.0) : -1.0;
+        const double scale = out.slam.metric ? scale_error_percent(out.aligned) : -1.0;
         std::printf("%-56s tracked %.0f%% drift %.3f mm /10mm max %.3f mm scale err %.2f%%\n", label.c_str(), tracked,
                     out.error->drift_mm_per_10mm, out.error->max_translation_mm, scale);
         std::fflush(stdout);
@@ -683,13 +687,11 @@ int main(int argc, char** argv) {
       const bool full = variant.full;
       const bool comparison = variant.stream != main_stream;
       if (!full && std::getenv("SKINMAP_BENCH_NO_BASELINE") != nullptr) continue;
-      SlamOptions options;
+      SlamOptions options = scene_slam_options(scene, c.simulation);
       options.stream = variant.stream;
-      options.marker_size_mm = c.simulation.marker ? c.simulation.marker_size_mm : 0.0;
       options.loop_closure.enabled = full;
       options.final_bundle_adjustment = full;
       options.contact.enabled = variant.contact;
-      options.contact_in_camera_mm = face_centre(scene, c.simulation);
       if (marker_gamma >= 0.0) options.marker.camera_gamma = marker_gamma;
       if (flat_skin) options.marker_fit.skin_height_field = false;
       const Outcome out = run_case(scene, options);
@@ -697,7 +699,7 @@ int main(int argc, char** argv) {
       int tracked = 0;
       for (const SlamFrame& f : out.slam.frames) tracked += f.tracked ? 1 : 0;
       const double n = static_cast<double>(out.slam.frames.size());
-      const double scale_error = out.aligned ? 100.0 * std::abs(1.0 / out.aligned->scale - 1.0) : -1.0;
+      const double scale_error = scale_error_percent(out.aligned);
       std::printf("%-48s tracked %3d/%3.0f kf %2d pts %5zu loops %zu | drift %.3f mm %.3f deg /10mm | max %.3f mm %.3f deg | "
                   "mean %.3f mm | scale err %.2f%% | %.1f s | SIFT on %d frames\n",
                   label.c_str(), tracked, n, out.slam.map.keyframe_count(), out.slam.map.valid_point_count(),
