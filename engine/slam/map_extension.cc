@@ -63,8 +63,13 @@ std::vector<std::pair<int, double>> rank_partners(const SkinMap& map, int keyfra
     if (m >= options.min_parallax_deg) ranked.emplace_back(k, m);
   }
   std::sort(ranked.begin(), ranked.end(), [](const auto& x, const auto& y) { return x.second > y.second; });
-  if (static_cast<int>(ranked.size()) > options.max_partners) ranked.resize(static_cast<std::size_t>(options.max_partners));
   return ranked;
+}
+
+int mapped_keypoints(const Keyframe& keyframe) {
+  int n = 0;
+  for (int p : keyframe.point_of_keypoint) n += p >= 0 ? 1 : 0;
+  return n;
 }
 
 int triangulate_with_partner(SkinMap& map, int keyframe, int partner, const ViewGeometry& view,
@@ -146,12 +151,23 @@ MapExtension extend_map(SkinMap& map, std::size_t frame_index, const FrameFeatur
   for (const PointMatch& m : tracked.inlier_matches) {
     if (map.point(m.point).valid) map.add_observation(m.point, result.keyframe, m.keypoint);
   }
-  for (const auto& [partner, parallax] : rank_partners(map, result.keyframe, options)) {
+  std::vector<std::pair<int, double>> ranked = rank_partners(map, result.keyframe, options);
+  const std::size_t widest = std::min(ranked.size(), static_cast<std::size_t>(options.max_partners));
+  for (std::size_t i = 0; i < widest; ++i) {
     if (result.partner < 0) {
-      result.partner = partner;
-      result.partner_parallax_deg = parallax;
+      result.partner = ranked[i].first;
+      result.partner_parallax_deg = ranked[i].second;
     }
-    result.new_points += triangulate_with_partner(map, result.keyframe, partner, view, options);
+    result.new_points += triangulate_with_partner(map, result.keyframe, ranked[i].first, view, options);
+  }
+  // A starving keyframe (the widest partners overlap too little of its view) takes the
+  // nearest remaining partners too, whose views it shares most.
+  std::sort(ranked.begin() + static_cast<long>(widest), ranked.end(),
+            [](const auto& x, const auto& y) { return x.first > y.first; });
+  for (std::size_t i = widest; i < ranked.size(); ++i) {
+    if (mapped_keypoints(map.keyframe(result.keyframe)) >= options.min_keyframe_points) break;
+    result.new_points += triangulate_with_partner(map, result.keyframe, ranked[i].first, view, options);
+    ++result.starving_partners;
   }
   std::vector<int> variable = {result.keyframe};
   for (int k : covisible_keyframes(map, result.keyframe, options.local_neighbours)) {

@@ -20,6 +20,7 @@ struct MapExtension {
   int keyframe = -1;
   int partner = -1;
   int new_points = 0;
+  int starving_partners = 0;  // nearer partners taken because the keyframe had too few points
   double partner_parallax_deg = 0.0;
   BundleAdjustmentSummary bundle;
 };

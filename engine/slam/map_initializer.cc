@@ -256,7 +256,13 @@ std::optional<MapInitialization> initialize_map(SkinMap& map, FrameStream& frame
     // apart or turned, a poor base for every pair.
     std::optional<Partner> partner;
     std::size_t first = from;
-    for (std::size_t f = from; f < from + static_cast<std::size_t>(options.first_frames) && f + 1 < n; ++f) {
+    for (std::size_t f = from; f + 1 < n; ++f) {
+      if (f >= from + static_cast<std::size_t>(options.first_frames)) {
+        // A weak best pair (a fast first move leaves few shared points) is a map the
+        // tracker soon loses: later first frames are tried too.
+        const bool weak = partner && static_cast<int>(partner->trial.points.size()) < options.min_good_points;
+        if (!weak || f >= from + static_cast<std::size_t>(options.max_first_frames)) break;
+      }
       std::optional<Partner> p = best_partner(frames, f, view, options);
       if (p && (!partner || p->trial.score > partner->trial.score)) {
         partner = std::move(p);

@@ -228,6 +228,10 @@ class SessionSlam {
       const MapExtension extension =
           extend_map(map(), i, streamed.features, loc, view_, options_.mapping, bundle);
       result_.times.mapping += seconds_since(start);
+      log(LogLevel::kDebug, "slam.keyframe",
+          {{"frame", i}, {"keyframe", extension.keyframe}, {"partner", extension.partner},
+           {"partner_parallax_deg", extension.partner_parallax_deg}, {"new_points", extension.new_points},
+           {"starving_partners", extension.starving_partners}});
       frame.keyframe = true;
       if (options_.loop_closure.enabled && extension.keyframe % options_.loop_closure.check_every == 0) {
         start = Clock::now();

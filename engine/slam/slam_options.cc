@@ -23,6 +23,8 @@ std::string InitializationOptions::check() const {
   if (min_inliers < 8) return "min_inliers must be at least 8";
   if (max_frame_span < 1) return "max_frame_span must be at least 1";
   if (first_frames < 1) return "first_frames must be at least 1";
+  if (min_good_points < 0) return "min_good_points must not be negative";
+  if (max_first_frames < first_frames) return "max_first_frames must be at least first_frames";
   return {};
 }
 
@@ -49,6 +51,7 @@ std::string MappingOptions::check() const {
   if (!(min_parallax_deg > 0.0)) return "min_parallax_deg must be positive";
   if (partner_candidates < 1) return "partner_candidates must be at least 1";
   if (max_partners < 1) return "max_partners must be at least 1";
+  if (min_keyframe_points < 0) return "min_keyframe_points must not be negative";
   if (local_neighbours < 0) return "local_neighbours must not be negative";
   if (local_iterations < 1) return "local_iterations must be at least 1";
   return {};

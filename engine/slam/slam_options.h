@@ -44,6 +44,12 @@ struct InitializationOptions {
   // sweep gave the pair (1, 4) with 240 points for (0, 1) with 82, yet drift 0.72 mm
   // against 0.54 mm per 10 mm: one, as before.
   int first_frames = 1;
+  // While the best pair so far has fewer points than this, later first frames are tried
+  // too, up to `max_first_frames` in all: the rotation sweep's first move (7-9 mm and
+  // 7-11 deg between frames 0 and 1) left 42-47 points on two of five simulated
+  // patients, and the tracker lost that map at frame 2. Twice what retrieval needs.
+  int min_good_points = 60;
+  int max_first_frames = 4;
 
   std::string check() const;
 };
@@ -87,6 +93,15 @@ struct MappingOptions {
   // by a third (0.50 against 0.37 mm per 10 mm): the extra points are short-lived.
   int partner_candidates = 6;
   int max_partners = 1;
+  // A keyframe left with fewer map points than this after its partners is triangulated
+  // against the other candidates too, nearest first, until it has them (0: never). Under
+  // fast motion the widest partner shares little of the view: on the rotation sweep
+  // (1.2 deg and 1.1 mm per frame) it gave 4-30 points per keyframe and the map starved
+  // (9 of 114 frames tracked, patient 10). Twice what retrieval needs, as at the start:
+  // over five patients 60 kept every sweep tracked and lowered the rotation's median
+  // drift (0.93 -> 0.52 mm per 10 mm) and dark-skin freehand's (0.57 -> 0.43), others
+  // equal; 80 and 120 drifted more (bench_slam --seeds 5, session 13).
+  int min_keyframe_points = 60;
   int local_neighbours = 3;        // keyframes adjusted with the new one (thesis: three)
   int local_iterations = 10;       // solver iterations of the local adjustment
 

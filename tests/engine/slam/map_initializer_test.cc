@@ -131,6 +131,27 @@ TEST(SlamInitialization, TakesTheBestConditionedPartnerNotTheFirstThatPasses) {
   EXPECT_GE(chosen.init->median_parallax_deg, InitializationOptions{}.min_median_parallax_deg);
 }
 
+// Patient 8's rotation sweep: frames 0 and 1 are 8.9 mm and 10.7 deg apart and share 42
+// points, a map the tracker lost at frame 2 (2 of 114 frames tracked). A pair that weak
+// sends the search on to later first frames, whose pairs share many more.
+TEST(SlamInitialization, LooksFurtherWhenTheFirstFramesGiveOnlyAWeakMap) {
+  sim::SimulationOptions simulation = rotation_sweep();
+  simulation.seed = 8;
+  const sim::SimulatedScene scene(simulation);
+  SweepStart source(scene, 12);
+  InitializationOptions first_frame_only;
+  first_frame_only.min_good_points = 0;
+  const Initialized weak = initialize(scene, source, first_frame_only);
+  ASSERT_TRUE(weak.init);
+  EXPECT_EQ(weak.init->first, 0u);
+  EXPECT_LT(weak.init->points, InitializationOptions{}.min_good_points);
+  const Initialized strong = initialize(scene, source, InitializationOptions{});
+  ASSERT_TRUE(strong.init);
+  EXPECT_GT(strong.init->first, 0u);
+  EXPECT_LT(strong.init->first, static_cast<std::size_t>(InitializationOptions{}.max_first_frames));
+  EXPECT_GE(strong.init->points, 2 * InitializationOptions{}.min_good_points);
+}
+
 TEST(SlamInitialization, RefusesBadOptionsNamingTheField) {
   InitializationOptions options;
   EXPECT_EQ(options.check(), "");
@@ -142,6 +163,12 @@ TEST(SlamInitialization, RefusesBadOptionsNamingTheField) {
   options = InitializationOptions{};
   options.first_frames = 0;
   EXPECT_EQ(options.check(), "first_frames must be at least 1");
+  options = InitializationOptions{};
+  options.max_first_frames = 0;
+  EXPECT_EQ(options.check(), "max_first_frames must be at least first_frames");
+  options = InitializationOptions{};
+  options.min_good_points = -1;
+  EXPECT_EQ(options.check(), "min_good_points must not be negative");
 }
 
 }  // namespace

@@ -69,6 +69,28 @@ TEST(SkinSlam, TracksEveryFrameOfATattooWithoutMarkerInArbitraryScale) {
   EXPECT_LT(r.error.max_rotation_deg, 1.5);
 }
 
+// Patient 10's rotation sweep turns the probe 1.2 deg and moves the camera 1.1 mm per
+// frame: the widest partner of each new keyframe (the oldest) shares too little of its
+// view to triangulate more than a few points, and the map starved (3 of 44 frames
+// tracked). Starving keyframes take their nearer partners too.
+TEST(SkinSlam, KeepsTrackingARotationWhoseWidestPartnersShareLittleOfTheView) {
+  sim::SimulationOptions simulation;  // realistic defaults
+  simulation.seed = 10;
+  simulation.path.type = sim::PathType::kRotation;
+  simulation.path.length_mm = 25.0;
+  simulation.texture.tone = 3;
+  const sim::SimulatedScene scene(simulation);
+  SlamOptions options;
+  options.marker_size_mm = simulation.marker_size_mm;
+  ASSERT_GT(options.mapping.min_keyframe_points, 0);
+  const SlamRun fed = run_slam_on(scene, options);
+  EXPECT_GE(fed.tracked, fed.slam.frames.size() - 1);  // all but frame 0, before the initial pair
+  // The poses hold together (2.43 mm when written) but are not yet good: from frame 33
+  // the image turns 5-7 deg off, after two frames tracked 2.9 and 3.6 mm from their
+  // constant-velocity predictions (open, issue 5's notes).
+  EXPECT_LT(fed.error.max_translation_mm, 3.0);
+}
+
 // A clinic re-running a session (and the server re-running an interrupted job) gets the
 // same poses to the last bit, whatever the threads' timing.
 TEST(SkinSlam, SameSessionGivesIdenticalPosesOnEveryRun) {
@@ -111,6 +133,10 @@ TEST(SkinSlam, RefusesBadOptionsNamingTheField) {
   SlamOptions options;
   options.tracking.min_inliers = 2;
   EXPECT_EQ(options.check(), "tracking.min_inliers must be at least 6");
+  options = SlamOptions{};
+  options.mapping.min_keyframe_points = -1;
+  EXPECT_EQ(options.check(), "mapping.min_keyframe_points must not be negative");
+  options.tracking.min_inliers = 2;
   const sim::SimulatedScene scene(sim::SimulationOptions{});
   sim::SceneCameraFrames frames(scene);
   EXPECT_THROW(run_skin_slam(frames, scene.camera(), options, Progress::none()), Error);
