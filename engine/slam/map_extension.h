@@ -1,6 +1,7 @@
 // Map extension (thesis 2.2.3): when the tracked points cover too little of the image,
 // the frame becomes a keyframe, new points are triangulated against a partner keyframe
-// chosen for parallax (not blindly the nearest), points inconsistent with the poses are
+// chosen for parallax (not blindly the nearest; nearer ones too while the keyframe holds
+// too few points, as under fast motion), points inconsistent with the poses are
 // rejected, and a local bundle adjustment runs over the new keyframe, its most
 // covisible neighbours and their points.
 #pragma once
