@@ -66,12 +66,6 @@ std::vector<std::pair<int, double>> rank_partners(const SkinMap& map, int keyfra
   return ranked;
 }
 
-int mapped_keypoints(const Keyframe& keyframe) {
-  int n = 0;
-  for (int p : keyframe.point_of_keypoint) n += p >= 0 ? 1 : 0;
-  return n;
-}
-
 int triangulate_with_partner(SkinMap& map, int keyframe, int partner, const ViewGeometry& view,
                              const MappingOptions& options) {
   const Keyframe& a = map.keyframe(keyframe);
@@ -165,7 +159,7 @@ MapExtension extend_map(SkinMap& map, std::size_t frame_index, const FrameFeatur
   std::sort(ranked.begin() + static_cast<long>(widest), ranked.end(),
             [](const auto& x, const auto& y) { return x.first > y.first; });
   for (std::size_t i = widest; i < ranked.size(); ++i) {
-    if (mapped_keypoints(map.keyframe(result.keyframe)) >= options.min_keyframe_points) break;
+    if (map.keyframe(result.keyframe).mapped_keypoints() >= options.min_keyframe_points) break;
     result.new_points += triangulate_with_partner(map, result.keyframe, ranked[i].first, view, options);
     ++result.starving_partners;
   }

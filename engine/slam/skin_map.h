@@ -37,6 +37,12 @@ struct Keyframe {
   Rigid3 camera_from_world;
   FrameFeatures features;
   std::vector<int> point_of_keypoint;  // map point index per keypoint, -1 for none
+
+  int mapped_keypoints() const {
+    int n = 0;
+    for (int p : point_of_keypoint) n += p >= 0 ? 1 : 0;
+    return n;
+  }
 };
 
 class SkinMap {

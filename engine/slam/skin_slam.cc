@@ -155,9 +155,7 @@ class SessionSlam {
     f.tracked = true;
     f.keyframe = true;
     f.camera_from_world = key.camera_from_world;
-    int links = 0;
-    for (int p : key.point_of_keypoint) links += p >= 0 ? 1 : 0;
-    f.matches = f.inliers = links;
+    f.matches = f.inliers = key.mapped_keypoints();
     last_tracked_pose_ = key.camera_from_world;
     remember_marker(frame, frame_at(frame));
     progress_.advance();

@@ -86,8 +86,8 @@ TEST(SkinSlam, KeepsTrackingARotationWhoseWidestPartnersShareLittleOfTheView) {
   const SlamRun fed = run_slam_on(scene, options);
   EXPECT_GE(fed.tracked, fed.slam.frames.size() - 1);  // all but frame 0, before the initial pair
   // The poses hold together (2.43 mm when written) but are not yet good: from frame 33
-  // the image turns 5-7 deg off, after two frames tracked 2.9 and 3.6 mm from their
-  // constant-velocity predictions (open, issue 5's notes).
+  // the image turns 5-7 deg off, after keyframes that took many points from nearer
+  // partners (a tighter jump limit did not help; open, issue 5's notes).
   EXPECT_LT(fed.error.max_translation_mm, 3.0);
 }
 
