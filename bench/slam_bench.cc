@@ -448,14 +448,13 @@ struct RelocalizationFigures {
 // Each frame of `scene` matched against the whole map with no pose prior (thesis 2.4).
 // Errors against `reference` (camera_from_world in the map's frame for each frame), or
 // nothing where the reference is unknown; keyframes of the map's own session skipped
-// as in the thesis (their descriptors are in the map). `retrieval`: `skinmap
-// relocalize`'s by default.
+// as in the thesis (their descriptors are in the map). `relocalization`: `skinmap
+// relocalize`'s features, retrieval and tracking by default.
 RelocalizationFigures relocalize_all(const SlamResult& map, const SimulatedScene& scene,
                                      const std::vector<std::optional<Rigid3>>& reference, bool skip_keyframes,
-                                     const RetrievalOptions& retrieval = relocalization_retrieval_defaults()) {
-  const RelocalizationOptions relocalization;  // `skinmap relocalize`'s features and tracking
+                                     const RelocalizationOptions& relocalization = RelocalizationOptions{}) {
   const FeatureExtractor extractor(relocalization.features, scene.camera());
-  const MapDescriptorIndex index(map.map, retrieval);
+  const MapDescriptorIndex index(map.map, relocalization.retrieval);
   const ViewGeometry view{scene.camera().K(), scene.camera().width(), scene.camera().height()};
   std::vector<bool> keyframe(scene.frame_count(), false);
   if (skip_keyframes) {
@@ -488,12 +487,23 @@ RelocalizationFigures relocalize_all(const SlamResult& map, const SimulatedScene
   return f;
 }
 
-// Same-run baseline for retrieval: plain SIFT distances and loop detection's leaf
-// count, as `skinmap relocalize` searched until session 10.
-RetrievalOptions plain_sift_retrieval() {
-  RetrievalOptions r;
-  r.root_sift = false;
-  r.checks = 128;
+// Same-run baseline for retrieval: skin SLAM's features, plain SIFT distances and loop
+// detection's leaf count, no covisibility vote, as `skinmap relocalize` searched until
+// session 10.
+RelocalizationOptions session_10_relocalization() {
+  RelocalizationOptions r;
+  r.features = slam_feature_defaults();
+  r.retrieval = RetrievalOptions{};
+  r.retrieval.root_sift = false;
+  r.retrieval.checks = 128;
+  r.retrieval.vote.enabled = false;
+  return r;
+}
+
+// Today's relocalization with every correspondence the descriptors accept.
+RelocalizationOptions relocalization_without_vote() {
+  RelocalizationOptions r;
+  r.retrieval.vote.enabled = false;
   return r;
 }
 
@@ -794,7 +804,9 @@ int main(int argc, char** argv) {
         for (const SlamFrame& f : out.slam.frames) own.push_back(f.tracked ? std::optional<Rigid3>(f.camera_from_world) : std::nullopt);
         add_relocalization(report, label + ", relocalized in its own map", relocalize_all(out.slam, scene, own, true));
         add_relocalization(report, label + ", relocalized in its own map, baseline",
-                           relocalize_all(out.slam, scene, own, true, plain_sift_retrieval()));
+                           relocalize_all(out.slam, scene, own, true, session_10_relocalization()));
+        add_relocalization(report, label + ", relocalized in its own map, without the covisibility vote",
+                           relocalize_all(out.slam, scene, own, true, relocalization_without_vote()));
       }
       if (full && relocalization && c.name.find("plane linear natural") != std::string::npos && out.slam.metric) {
         // A second visit under other lighting and exposure, against ground truth brought into
@@ -810,7 +822,9 @@ int main(int argc, char** argv) {
         }
         add_relocalization(report, label + ", second visit relocalized", relocalize_all(out.slam, revisit, truth_in_map, false));
         add_relocalization(report, label + ", second visit relocalized, baseline",
-                           relocalize_all(out.slam, revisit, truth_in_map, false, plain_sift_retrieval()));
+                           relocalize_all(out.slam, revisit, truth_in_map, false, session_10_relocalization()));
+        add_relocalization(report, label + ", second visit relocalized, without the covisibility vote",
+                           relocalize_all(out.slam, revisit, truth_in_map, false, relocalization_without_vote()));
       }
       if (full && !comparison) {
         nlohmann::json curve = nlohmann::json::array();

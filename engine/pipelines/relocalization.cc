@@ -98,6 +98,7 @@ RelocalizationSummary relocalize_session(SessionBundle& bundle, const std::files
                              loc.matches > 0 ? static_cast<double>(loc.inliers) / loc.matches : 0.0, loc.rms_px, false});
     retrieval.push_back({{"index", i},
                          {"by_retrieval", by_retrieval},
+                         {"descriptor_matches", loc.descriptor_matches},
                          {"retrieved", loc.retrieved},
                          {"retrieved_inliers", loc.retrieved_inliers},
                          {"precision", precision},
@@ -118,7 +119,9 @@ RelocalizationSummary relocalize_session(SessionBundle& bundle, const std::files
   report.extra["retrieval"] = retrieval;
   report.extra["retrieval_meaning"] =
       "precision = retrieved correspondences consistent with the pose / all retrieved; recall = consistent / map points "
-      "visible in the frame (thesis 6.3.3); frames placed by tracking from the previous frame have by_retrieval false";
+      "visible in the frame (thesis 6.3.3); descriptor_matches = correspondences the descriptor criterion accepted, of "
+      "which `retrieved` survived the covisibility vote (all when it is off); frames placed by tracking from the "
+      "previous frame have by_retrieval false";
   report.extra["mean_precision"] = summary.mean_precision;
   report.extra["mean_recall"] = summary.mean_recall;
   report.extra["map"] = {{"keyframes", saved.map.keyframe_count()},

@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "engine/estimators/absolute_pose.h"
+#include "engine/slam/covisibility_vote.h"
 #include "engine/slam/pose_refinement.h"
 
 namespace skinmap {
@@ -103,11 +104,19 @@ FrameLocalization relocalize_frame(const SkinMap& map, const MapDescriptorIndex&
                                    const TrackingOptions& tracking, bool covariance) {
   TrackingOptions options = tracking;
   options.min_inliers = tracking.min_relocalization_inliers;  // no prediction to vouch for the pose
-  const std::vector<PointMatch> retrieved = index.retrieve(features);
+  const std::vector<PointMatch> accepted = index.retrieve(features);
+  std::vector<PointMatch> retrieved = keep_covisible_matches(map, accepted, index.options().vote);
   int ransac_inliers = 0;
-  const auto pose = robust_pose(map, features, retrieved, view, options, &ransac_inliers);
+  auto pose = robust_pose(map, features, retrieved, view, options, &ransac_inliers);
   FrameLocalization result;
   if (pose) result = polish_pose(map, features, *pose, view, options, covariance);
+  if (!result.tracked && retrieved.size() < accepted.size()) {
+    // The vote can split a view that spans two patches mapped apart; then all of them.
+    retrieved = accepted;
+    pose = robust_pose(map, features, retrieved, view, options, &ransac_inliers);
+    result = pose ? polish_pose(map, features, *pose, view, options, covariance) : FrameLocalization{};
+  }
+  result.descriptor_matches = static_cast<int>(accepted.size());
   result.retrieved = static_cast<int>(retrieved.size());
   if (pose) {
     // Retrieved correspondences consistent with the final pose: the thesis' precision.

@@ -25,8 +25,9 @@ struct FrameLocalization {
   int inliers = 0;
   double rms_px = 0.0;
   std::vector<PointMatch> inlier_matches;
-  int retrieved = 0;          // relocalization: correspondences retrieved by descriptor search
-  int retrieved_inliers = 0;  // ... of which consistent with the pose found
+  int descriptor_matches = 0;  // relocalization: accepted by the descriptor criterion,
+  int retrieved = 0;           // ... and kept by the covisibility vote (all when it is off)
+  int retrieved_inliers = 0;   // ... of which consistent with the pose found
   std::optional<Eigen::Matrix<double, 6, 6>> covariance;  // rotation (rad), translation; unit pixel noise
 };
 

@@ -20,6 +20,7 @@ std::string RetrievalOptions::check() const {
   if (!(max_distance > 0.0f)) return "max_distance must be positive";
   if (trees < 1) return "trees must be at least 1";
   if (checks < 1) return "checks must be at least 1";
+  if (auto bad = vote.check(); !bad.empty()) return "vote." + bad;
   return {};
 }
 
@@ -120,6 +121,8 @@ void MapDescriptorIndex::update(const SkinMap& map, const std::vector<char>& wan
   // the same trees as a fresh index over the same points, and their newest descriptors.
   if (changed) impl_->hold(map, points);
 }
+
+const RetrievalOptions& MapDescriptorIndex::options() const { return impl_->options; }
 
 std::size_t MapDescriptorIndex::descriptor_count() const { return static_cast<std::size_t>(impl_->rows.rows); }
 

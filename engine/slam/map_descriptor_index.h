@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "engine/features/frame_features.h"
+#include "engine/slam/covisibility_vote.h"
 #include "engine/slam/guided_matching.h"
 #include "engine/slam/skin_map.h"
 
@@ -39,6 +40,8 @@ struct RetrievalOptions {
   bool root_sift = true;
   int trees = 4;
   int checks = 128;         // leaves visited per query: speed against recall
+  // Applied by relocalize_frame to what the criterion accepted (covisibility_vote.h).
+  CovisibilityVoteOptions vote;
 
   std::string check() const;
 };
@@ -59,6 +62,7 @@ class MapDescriptorIndex {
   // when that set has changed; it then finds what a fresh index over the set finds.
   void update(const SkinMap& map, const std::vector<char>& wanted);
 
+  const RetrievalOptions& options() const;
   std::size_t descriptor_count() const;
   // Correspondences accepted by the criterion, one per keypoint at most and one per point.
   std::vector<PointMatch> retrieve(const FrameFeatures& features) const;

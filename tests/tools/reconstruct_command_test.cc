@@ -91,6 +91,12 @@ TEST(SkinmapCli, RelocalizeRepeatsToTheByteAndOffersThePlainSiftSearch) {
   const auto plain = relocalize("plain", {"--descriptors", "sift", "--checks", "128"});
   ASSERT_EQ(plain.exit_code, 0) << plain.err;
   EXPECT_EQ(read_poses_file(dir / "plain/poses.json").frames.size(), 40u);
+  // Without the covisibility vote every correspondence the descriptors accept is kept.
+  ASSERT_EQ(relocalize("all", {"--no-covisibility-vote"}).exit_code, 0);
+  const auto all_report = nlohmann::json::parse(file_text(dir / "all/report.json"));
+  const auto& frames = all_report["retrieval"];
+  ASSERT_EQ(frames.size(), 40u);
+  for (const auto& f : frames) EXPECT_EQ(f["retrieved"], f["descriptor_matches"]) << f["index"];
   const auto bad = relocalize("bad", {"--descriptors", "orb"});
   EXPECT_EQ(bad.exit_code, 2);
   EXPECT_NE(bad.err.find("--descriptors"), std::string::npos) << bad.err;

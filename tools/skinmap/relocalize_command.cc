@@ -73,6 +73,9 @@ CommandRunner add_relocalize_command(CLI::App& app, const GlobalOptions& global)
                   "kd-tree leaves visited per query (more: nearer exact neighbours, slower)")
       ->check(CLI::Range(1, 1 << 20))
       ->capture_default_str();
+  cmd->add_flag("!--no-covisibility-vote", options->relocalization.retrieval.vote.enabled,
+                "Keep every correspondence the descriptors accept, not only those on skin seen from the best-voted "
+                "keyframe's neighbourhood");
   cmd->add_flag("!--no-tracking", options->relocalization.track_between_frames,
                 "Only retrieval: leave frames it cannot place untracked");
   cmd->add_option("--threads", options->relocalization.threads, "Feature extraction threads")
