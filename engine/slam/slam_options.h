@@ -153,7 +153,9 @@ struct SlamOptions {
   InitializationOptions initialization;
   TrackingOptions tracking;
   MappingOptions mapping;
-  RetrievalOptions retrieval;  // relocalization after loss and loop detection
+  // Relocalization after loss and loop detection. Its covisibility vote stays off here:
+  // loop acceptance reads the inlier ratio of the raw retrieval, which the vote would raise.
+  RetrievalOptions retrieval;
   LoopClosureOptions loop_closure;
   BundleAdjustmentOptions bundle;  // the global adjustments (loop closure, final)
   // A global adjustment at the end of a session in which a loop closed (it spreads the
