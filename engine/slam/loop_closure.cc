@@ -3,10 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <map>
 #include <vector>
 
 #include "engine/estimators/triangulation.h"
+#include "engine/slam/covisibility_vote.h"
 #include "engine/slam/map_descriptor_index.h"
 
 namespace skinmap {
@@ -86,19 +86,19 @@ std::optional<LoopClosureEvent> close_loop(SkinMap& map, int keyframe, const Vie
       found.retrieved_inliers < loop.min_inlier_ratio * found.retrieved) {
     return std::nullopt;
   }
-  // The earlier keyframe the re-found old points belong to.
-  std::map<int, int> votes;
+  // The earlier keyframe the re-found old points belong to (the first of equals).
+  std::vector<PointMatch> old_inliers;
   for (const PointMatch& m : found.inlier_matches) {
-    if (!old[static_cast<std::size_t>(m.point)]) continue;
-    for (const MapObservation& o : map.point(m.point).observations) ++votes[o.keyframe];
+    if (old[static_cast<std::size_t>(m.point)]) old_inliers.push_back(m);
   }
-  if (votes.empty()) return std::nullopt;
+  const std::vector<int> votes = keyframe_votes(map, old_inliers);
+  const auto most = std::max_element(votes.begin(), votes.end());
+  if (most == votes.end() || *most == 0) return std::nullopt;
   LoopClosureEvent event;
   event.keyframe = keyframe;
   event.retrieved = found.retrieved;
   event.inliers = found.retrieved_inliers;
-  event.old_keyframe =
-      std::max_element(votes.begin(), votes.end(), [](const auto& a, const auto& b) { return a.second < b.second; })->first;
+  event.old_keyframe = static_cast<int>(most - votes.begin());
 
   const Rigid3 before = current.camera_from_world;
   event.correction_mm = (camera_centre(found.camera_from_world) - camera_centre(before)).norm();
