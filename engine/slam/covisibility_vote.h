@@ -23,7 +23,7 @@ struct CovisibilityVoteOptions {
   std::string check() const;
 };
 
-// Keyframes that observe at least one matched point, each with its number of matches.
+// Per keyframe, the number of matches whose point it observes.
 std::vector<int> keyframe_votes(const SkinMap& map, const std::vector<PointMatch>& matches);
 
 // `matches` whose points some keyframe of the winning neighbourhood observes, in their
