@@ -42,9 +42,8 @@ std::vector<char> winning_neighbourhood(const SkinMap& map, const std::vector<Po
 
 bool seen_from(const SkinMap& map, int p, const std::vector<char>& keyframes) {
   const auto& seen = map.point(p).observations;
-  return std::any_of(seen.begin(), seen.end(), [&](const MapObservation& o) {
-    return static_cast<std::size_t>(o.keyframe) < keyframes.size() && keyframes[static_cast<std::size_t>(o.keyframe)] != 0;
-  });
+  return std::any_of(seen.begin(), seen.end(),
+                     [&](const MapObservation& o) { return keyframes[static_cast<std::size_t>(o.keyframe)] != 0; });
 }
 
 }  // namespace

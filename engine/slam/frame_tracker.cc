@@ -27,12 +27,11 @@ Correspondences gather(const SkinMap& map, const FrameFeatures& features, const 
 // RANSAC on the matches, then refinement on its inliers; nothing when too few agree.
 std::optional<Rigid3> robust_pose(const SkinMap& map, const FrameFeatures& features,
                                   const std::vector<PointMatch>& matches, const ViewGeometry& view,
-                                  const TrackingOptions& options, int* ransac_inliers) {
+                                  const TrackingOptions& options) {
   if (static_cast<int>(matches.size()) < options.min_inliers) return std::nullopt;
   const Correspondences c = gather(map, features, matches);
   const auto estimate = estimate_absolute_pose(c.points, c.pixels, view.K, options.absolute_pose);
   if (!estimate || estimate->inlier_count < options.min_inliers) return std::nullopt;
-  if (ransac_inliers != nullptr) *ransac_inliers = estimate->inlier_count;
   Correspondences inliers;
   for (std::size_t i = 0; i < c.points.size(); ++i) {
     if (!estimate->inliers[i]) continue;
@@ -91,7 +90,7 @@ FrameLocalization track_frame(const SkinMap& map, const FrameFeatures& features,
     search.window_px = window;
     const std::vector<int> candidates = points_in_view(map, predicted, view.K, view.width, view.height, -window);
     const std::vector<PointMatch> matches = match_by_projection(map, candidates, features, predicted, view.K, search);
-    const auto pose = robust_pose(map, features, matches, view, options, nullptr);
+    const auto pose = robust_pose(map, features, matches, view, options);
     if (!pose) continue;
     FrameLocalization result = polish_pose(map, features, *pose, view, options, covariance);
     if (result.tracked) return result;
@@ -106,14 +105,13 @@ FrameLocalization relocalize_frame(const SkinMap& map, const MapDescriptorIndex&
   options.min_inliers = tracking.min_relocalization_inliers;  // no prediction to vouch for the pose
   const std::vector<PointMatch> accepted = index.retrieve(features);
   std::vector<PointMatch> retrieved = keep_covisible_matches(map, accepted, index.options().vote);
-  int ransac_inliers = 0;
-  auto pose = robust_pose(map, features, retrieved, view, options, &ransac_inliers);
+  auto pose = robust_pose(map, features, retrieved, view, options);
   FrameLocalization result;
   if (pose) result = polish_pose(map, features, *pose, view, options, covariance);
   if (!result.tracked && retrieved.size() < accepted.size()) {
     // The vote can split a view that spans two patches mapped apart; then all of them.
     retrieved = accepted;
-    pose = robust_pose(map, features, retrieved, view, options, &ransac_inliers);
+    pose = robust_pose(map, features, retrieved, view, options);
     result = pose ? polish_pose(map, features, *pose, view, options, covariance) : FrameLocalization{};
   }
   result.descriptor_matches = static_cast<int>(accepted.size());
